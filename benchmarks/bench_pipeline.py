@@ -1,0 +1,85 @@
+"""End-to-end speed and memory: scan -> IFC at 1, 2, 5, 10, 20 million points.
+
+Each size is a synthetic TLS scan of a half-turn stairwell (scan2ifc.synth), written as binary PLY,
+then processed by ``run_pipeline`` in a fresh process (so peak memory is that run's own). Prints each
+stage's time, points/s and peak RSS, and the cost per million points relative to the smallest size
+(the linearity check: a ratio near 1.0 means cost grows linearly with points).
+
+    python benchmarks/bench_pipeline.py                 # 1 2 5 10 20 M
+    python benchmarks/bench_pipeline.py --sizes 1 2     # quicker
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CHILD = r"""
+import json, sys, time, resource
+from scan2ifc.pipeline import run_pipeline
+t = time.perf_counter()
+r = run_pipeline(sys.argv[1], sys.argv[2])
+wall = time.perf_counter() - t
+print(json.dumps({"timings": dict(r.timings), "wall": wall, "points": r.point_count,
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "stairs": len(r.stairs), "risers": [f.risers for s in r.stairs for f in s.flights]}))
+"""
+
+
+def make_scan(n_points: int, path: Path, seed: int) -> float:
+    from scan2ifc.io import write
+    from scan2ifc.synth import simulate
+
+    t = time.perf_counter()
+    scan = simulate(stair_type="half_turn", seed=seed, n_points=n_points, noise=0.002)
+    write(scan.cloud, path)
+    return time.perf_counter() - t
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=float, nargs="+", default=[1, 2, 5, 10, 20], help="millions of points")
+    ap.add_argument("--seed", type=int, default=3)
+    args = ap.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for m in args.sizes:
+            n = int(m * 1e6)
+            scan = Path(tmp) / f"scan_{m:g}M.ply"
+            gen = make_scan(n, scan, args.seed)
+            out = subprocess.run(
+                [sys.executable, "-c", CHILD, str(scan), str(Path(tmp) / "out.ifc")],
+                capture_output=True, text=True,
+            )
+            if out.returncode != 0:
+                print(f"{m:g} M: pipeline failed: {out.stderr.strip().splitlines()[-1:]}")
+                continue
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            r["size_m"] = m
+            r["generate_s"] = gen
+            rows.append(r)
+            scan.unlink()
+    if not rows:
+        return 1
+    stages = list(rows[0]["timings"])
+    print(f"{'points':>10} {'wall s':>8} {'pts/s':>10} {'peak MB':>8}  " + " ".join(f"{s:>9}" for s in stages) + "  stairs risers")
+    base = rows[0]["wall"] / rows[0]["points"]
+    for r in rows:
+        print(
+            f"{r['points']:>10,} {r['wall']:8.1f} {r['points'] / r['wall']:10,.0f} {r['peak_mb']:8.0f}  "
+            + " ".join(f"{r['timings'].get(s, 0):9.2f}" for s in stages)
+            + f"  {r['stairs']} {r['risers']}"
+        )
+    print("cost per point relative to the smallest size (1.0 = linear):")
+    for r in rows:
+        print(f"  {r['size_m']:g} M: {r['wall'] / r['points'] / base:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

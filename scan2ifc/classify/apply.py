@@ -1,0 +1,126 @@
+"""Classify a whole cloud: features, prediction on the representatives, labels for every point."""
+
+from __future__ import annotations
+
+import functools
+import logging
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ModelError, check_param
+from ..types import Classification, PointCloud
+from .model import PointClassifier, config_from_names, feature_mismatch, load_model
+
+log = logging.getLogger(__name__)
+
+DEFAULT_MODEL_NAME = "default_model.npz"
+
+
+def default_model_path() -> Path:
+    """Where the model shipped inside the package lives."""
+    return Path(str(resources.files("scan2ifc") / "data" / DEFAULT_MODEL_NAME))
+
+
+@functools.lru_cache(maxsize=1)
+def _cached_default(path: str, mtime: float) -> PointClassifier:
+    return load_model(path)
+
+
+def load_default_model() -> PointClassifier:
+    """The classifier shipped with scan2ifc (trained on simulated scenes by
+    ``scripts/train_default_model.py``)."""
+    path = default_model_path()
+    if not path.is_file():
+        raise ModelError(f"{path}: the default model is missing from this installation; "
+                         "run scripts/train_default_model.py or pass a model")
+    return _cached_default(str(path), path.stat().st_mtime)
+
+
+def model_feature_config(model: PointClassifier) -> dict:
+    """The :func:`~scan2ifc.features.compute_features` keyword arguments of a model."""
+    cfg = dict(model.feature_config_ or config_from_names(model.feature_names_in_))
+    if "radii" in cfg:
+        cfg["radii"] = tuple(cfg["radii"])
+    if "features" in cfg:
+        cfg["features"] = tuple(cfg["features"])
+    return cfg
+
+
+def classify_cloud(
+    cloud: PointCloud,
+    model: PointClassifier | str | Path | None = None,
+    *,
+    voxel_size: float | None = None,
+    smooth: bool = False,
+    smooth_radius: float = 0.1,
+    proba: bool = False,
+) -> Classification:
+    """Label every point of ``cloud`` with a class code.
+
+    Features are computed with the model's own settings on the cloud's
+    representatives (voxel centroids), predicted there and spread back to every
+    original point, so a dense scan costs little more than its voxel grid.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+    model : PointClassifier, a path to a model file, or None for the default model
+    voxel_size : float or None, metres
+        Override the model's base voxel size (coarser is faster, finer is
+        sharper); None keeps the model's setting.
+    smooth : bool
+        Average the class probabilities over ``smooth_radius`` before taking
+        the most likely class (removes isolated wrong labels).
+    smooth_radius : float, metres
+    proba : bool
+        Also return the per-point class probabilities (n, c) float32.
+
+    Returns
+    -------
+    Classification
+        ``labels`` (n,) uint8 codes, ``proba`` (n, c) or None, ``classes``.
+
+    Raises
+    ------
+    ModelError
+        The model's features cannot be reproduced (names do not match).
+    """
+    check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
+    check_param(smooth_radius > 0, "smooth_radius", "classify_cloud", "a float in (0, inf)", smooth_radius)
+    if model is None:
+        model = load_default_model()
+    elif isinstance(model, (str, Path)):
+        model = load_model(model)
+    if not hasattr(model, "ensemble_"):
+        raise ModelError("classify_cloud: the classifier is not fitted")
+    from ..features import compute_voxel_features
+
+    cfg = model_feature_config(model)
+    if voxel_size is not None:
+        cfg["voxel_size"] = float(voxel_size)
+    try:
+        vf = compute_voxel_features(cloud, **cfg)
+    except TypeError as exc:  # a setting this version does not know
+        raise ModelError(f"classify_cloud: the model's feature settings are not supported ({exc})") from None
+    if vf.features.names != model.feature_names_in_:
+        raise ModelError(feature_mismatch(model.feature_names_in_, vf.features.names))
+    p = model.predict_proba(vf.features)
+    if smooth:
+        p = _smooth(vf.points, p, smooth_radius)
+    classes = tuple(int(c) for c in model.classes_)
+    lab = model.classes_[np.argmax(p, axis=1)] if len(p) else np.zeros(0, np.uint8)
+    if vf.inverse is not None:
+        lab = lab[vf.inverse]
+        p = p[vf.inverse] if proba else None
+    elif not proba:
+        p = None
+    log.info("classified %d points (%d representatives)", len(cloud), len(vf.points))
+    return Classification(lab.astype(np.uint8), p, classes)
+
+
+def _smooth(points, p, radius):
+    from .smooth import smooth_probabilities
+
+    return smooth_probabilities(points, p, radius)

@@ -1,0 +1,243 @@
+"""A compact, pickle-free tree ensemble that predicts with numba.
+
+scikit-learn's trees are converted into flat arrays (one row per node, all
+trees concatenated) that are saved as plain numeric arrays and predicted by a
+compiled loop. This is what makes a model file safe to exchange (nothing in it
+can execute) and prediction fast (a 100-tree scikit-learn forest predicts
+about 0.18 M points/s on this kind of data; the flat loop several times that).
+
+Layout
+------
+``feature`` (N,) int32 : split feature of each node, -1 for a leaf.
+``threshold`` (N,) float32 : go left when ``x[feature] <= threshold``. The
+    float64 thresholds of scikit-learn are rounded *down* to float32, which
+    gives exactly the same decisions for float32 inputs.
+``left``, ``right`` (N,) int32 : children (absolute node indices); for a leaf
+    ``left`` is its row in ``leaf_values``. Children always come after their
+    parent, so every walk ends.
+``roots`` (T,) int32 : the root node of each tree.
+``leaf_values`` (L, C) float32 : class probabilities (``kind="mean"``: the
+    prediction is their mean over trees) or raw scores (``kind="softmax"``:
+    the prediction is the softmax of their sum plus ``baseline``; with one
+    column, the logistic function of it for the second class).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..errors import ModelError
+
+KINDS = ("mean", "softmax")
+
+
+@dataclass(frozen=True, eq=False)
+class TreeEnsemble:
+    """Flat arrays of a tree ensemble (see the module docstring)."""
+
+    kind: str
+    feature: np.ndarray
+    threshold: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    roots: np.ndarray
+    leaf_values: np.ndarray
+    baseline: np.ndarray
+    n_features: int
+
+    @property
+    def n_classes(self) -> int:
+        return self.leaf_values.shape[1] if self.kind == "mean" or self.leaf_values.shape[1] > 1 else 2
+
+    @property
+    def n_trees(self) -> int:
+        return len(self.roots)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.feature)
+
+    def arrays(self) -> dict:
+        return {
+            "feature": self.feature, "threshold": self.threshold, "left": self.left, "right": self.right,
+            "roots": self.roots, "leaf_values": self.leaf_values, "baseline": self.baseline,
+        }
+
+    def validate(self, where: str = "model") -> None:
+        """Check the structure so that a walk can neither leave the arrays nor loop.
+
+        Raises :class:`ModelError` on the first problem found.
+        """
+        def bad(msg):
+            raise ModelError(f"{where}: invalid tree ensemble: {msg}")
+
+        if self.kind not in KINDS:
+            bad(f"unknown kind {self.kind!r}")
+        n = self.n_nodes
+        for name, arr, dt in (("feature", self.feature, np.int32), ("threshold", self.threshold, np.float32),
+                              ("left", self.left, np.int32), ("right", self.right, np.int32)):
+            if arr.dtype != dt or arr.shape != (n,):
+                bad(f"{name} must be ({n},) {np.dtype(dt).name}, got {arr.shape} {arr.dtype}")
+        if self.roots.dtype != np.int32 or self.roots.ndim != 1 or len(self.roots) == 0:
+            bad("roots must be a non-empty int32 vector")
+        lv = self.leaf_values
+        if lv.dtype != np.float32 or lv.ndim != 2 or lv.shape[1] < 1:
+            bad("leaf_values must be (L, C) float32")
+        if self.baseline.dtype != np.float32 or self.baseline.shape != (lv.shape[1],):
+            bad("baseline must be (C,) float32")
+        if not (np.isfinite(lv).all() and np.isfinite(self.baseline).all()):
+            bad("non-finite leaf values")
+        if np.isnan(self.threshold).any():
+            bad("NaN thresholds")
+        if self.n_features < 1 or (self.feature >= self.n_features).any() or (self.feature < -1).any():
+            bad("split feature out of range")
+        if ((self.roots < 0) | (self.roots >= n)).any():
+            bad("root out of range")
+        leaf = self.feature < 0
+        idx = np.arange(n)
+        inner = ~leaf
+        if ((self.left[inner] <= idx[inner]) | (self.right[inner] <= idx[inner])).any():
+            bad("a child does not come after its parent")
+        if ((self.left[inner] >= n) | (self.right[inner] >= n)).any():
+            bad("child out of range")
+        if ((self.left[leaf] < 0) | (self.left[leaf] >= len(lv))).any():
+            bad("leaf value index out of range")
+
+
+def _round_down_f32(t: np.ndarray) -> np.ndarray:
+    """Largest float32 <= t: ``x <= t`` and ``x <= t32`` agree for every float32 x."""
+    t32 = t.astype(np.float32)
+    over = t32.astype(np.float64) > t
+    t32[over] = np.nextafter(t32[over], np.float32(-np.inf))
+    return t32
+
+
+def _append_tree(parts, left, right, feature, threshold, leaf_values, node0, leaf0):
+    """Add one tree (nodes in an order where children follow parents) to ``parts``."""
+    left = np.asarray(left, np.int64)
+    right = np.asarray(right, np.int64)
+    is_leaf = left < 0
+    n = len(left)
+    leaf_row = np.cumsum(is_leaf) - 1 + leaf0
+    f = np.where(is_leaf, -1, feature).astype(np.int32)
+    thr = np.where(is_leaf, 0.0, threshold).astype(np.float64)
+    lft = np.where(is_leaf, leaf_row, left + node0).astype(np.int32)
+    rgt = np.where(is_leaf, -1, right + node0).astype(np.int32)
+    parts["feature"].append(f)
+    parts["threshold"].append(_round_down_f32(thr))
+    parts["left"].append(lft)
+    parts["right"].append(rgt)
+    parts["leaf_values"].append(np.asarray(leaf_values, np.float32)[is_leaf])
+    parts["roots"].append(node0)
+    return node0 + n, leaf0 + int(is_leaf.sum())
+
+
+def _assemble(kind, parts, baseline, n_features) -> TreeEnsemble:
+    ens = TreeEnsemble(
+        kind=kind,
+        feature=np.concatenate(parts["feature"]),
+        threshold=np.concatenate(parts["threshold"]),
+        left=np.concatenate(parts["left"]),
+        right=np.concatenate(parts["right"]),
+        roots=np.asarray(parts["roots"], np.int32),
+        leaf_values=np.ascontiguousarray(np.concatenate(parts["leaf_values"]), dtype=np.float32),
+        baseline=np.asarray(baseline, np.float32),
+        n_features=int(n_features),
+    )
+    ens.validate("converted estimator")
+    return ens
+
+
+def from_sklearn(est) -> TreeEnsemble:
+    """Convert a fitted DecisionTree-, RandomForest- or HistGradientBoostingClassifier."""
+    from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier, ExtraTreesClassifier
+    from sklearn.tree import DecisionTreeClassifier
+
+    parts = {k: [] for k in ("feature", "threshold", "left", "right", "leaf_values", "roots")}
+    node0 = leaf0 = 0
+    if isinstance(est, (DecisionTreeClassifier, RandomForestClassifier, ExtraTreesClassifier)):
+        trees = [est] if isinstance(est, DecisionTreeClassifier) else est.estimators_
+        c = len(est.classes_)
+        for t in trees:
+            tr = t.tree_
+            v = tr.value[:, 0, :].astype(np.float64)
+            s = v.sum(axis=1, keepdims=True)
+            v = np.divide(v, s, out=np.full_like(v, 1.0 / c), where=s > 0)
+            node0, leaf0 = _append_tree(parts, tr.children_left, tr.children_right, tr.feature, tr.threshold, v, node0, leaf0)
+        return _assemble("mean", parts, np.zeros(c), est.n_features_in_)
+    if isinstance(est, HistGradientBoostingClassifier):
+        if est.is_categorical_ is not None and np.any(est.is_categorical_):
+            raise ModelError("categorical features are not supported in the compact format")
+        k = est.n_trees_per_iteration_
+        # every iteration has k trees, one per raw-score column; a tree adds to column j only
+        for it in est._predictors:
+            for j, pred in enumerate(it):
+                nodes = pred.nodes
+                lv = np.zeros((len(nodes), k))
+                lv[:, j] = nodes["value"]
+                is_leaf = nodes["is_leaf"].astype(bool)
+                left = np.where(is_leaf, -1, nodes["left"].astype(np.int64))
+                right = np.where(is_leaf, -1, nodes["right"].astype(np.int64))
+                node0, leaf0 = _append_tree(parts, left, right, nodes["feature_idx"], nodes["num_threshold"], lv, node0, leaf0)
+        return _assemble("softmax", parts, np.asarray(est._baseline_prediction).reshape(-1), est.n_features_in_)
+    raise ModelError(f"cannot convert a {type(est).__name__} to the compact tree format")
+
+
+@nb.njit(cache=True, parallel=True)
+def _predict(X, feature, threshold, left, right, roots, leaf_values, baseline, softmax, out):
+    n = X.shape[0]
+    c = leaf_values.shape[1]
+    nt = len(roots)
+    block = 256
+    nblocks = (n + block - 1) // block
+    for b in nb.prange(nblocks):
+        acc = np.empty(c)
+        for i in range(b * block, min(n, (b + 1) * block)):
+            acc[:] = 0.0
+            for t in range(nt):
+                node = roots[t]
+                while feature[node] >= 0:
+                    if X[i, feature[node]] <= threshold[node]:
+                        node = left[node]
+                    else:
+                        node = right[node]
+                row = left[node]
+                for j in range(c):
+                    acc[j] += leaf_values[row, j]
+            if softmax:
+                if c == 1:
+                    z = acc[0] + baseline[0]
+                    p1 = 1.0 / (1.0 + np.exp(-z))
+                    out[i, 0] = 1.0 - p1
+                    out[i, 1] = p1
+                else:
+                    mx = -np.inf
+                    for j in range(c):
+                        acc[j] += baseline[j]
+                        if acc[j] > mx:
+                            mx = acc[j]
+                    s = 0.0
+                    for j in range(c):
+                        acc[j] = np.exp(acc[j] - mx)
+                        s += acc[j]
+                    for j in range(c):
+                        out[i, j] = acc[j] / s
+            else:
+                for j in range(c):
+                    out[i, j] = acc[j] / nt
+
+
+def predict_proba(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000) -> np.ndarray:
+    """Class probabilities (n, n_classes) float32 of float32 rows ``X`` (n, n_features)."""
+    X = np.ascontiguousarray(X, dtype=np.float32)
+    if X.ndim != 2 or X.shape[1] != ens.n_features:
+        raise ModelError(f"the model expects {ens.n_features} feature columns, got {X.shape[1] if X.ndim == 2 else X.shape}")
+    out = np.empty((len(X), ens.n_classes), np.float32)
+    for a in range(0, len(X), chunk_size):
+        b = min(a + chunk_size, len(X))
+        _predict(X[a:b], ens.feature, ens.threshold, ens.left, ens.right, ens.roots, ens.leaf_values,
+                 ens.baseline, ens.kind == "softmax", out[a:b])
+    return out

@@ -1,0 +1,275 @@
+"""Training a PointClassifier from labelled clouds, with an honest held-out evaluation.
+
+Each labelled cloud is one *scene*. Features are computed per scene on its
+representatives (voxel centroids), each representative gets the majority label
+of its points, and the classifier learns from representatives (so densely
+scanned surfaces near the scanner do not dominate). Evaluation is per original
+point.
+
+Two splits: ``"scene"`` holds out whole scenes (the honest one: nothing of a
+test scene is seen in training), ``"points"`` holds out a random 20 % of the
+representatives of every scene (the thesis's 80/20 split, optimistic because
+neighbouring points are nearly identical).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..constants import Label
+from ..errors import ParameterError, ReadError, check_param
+from ..types import PointCloud
+from .metrics import evaluate
+from .model import PointClassifier
+
+log = logging.getLogger(__name__)
+
+#: the class codes a model learns; other codes (0 = unclassified, or unmapped
+#: codes of another scheme) are ignored in training and evaluation
+KNOWN_CLASSES = tuple(int(c) for c in Label if c != Label.UNCLASSIFIED)
+
+
+def parse_label_map(text: str | None) -> dict[int, int]:
+    """``"1:11,2:55"`` -> ``{1: 11, 2: 55}`` (source code -> scan2ifc class code)."""
+    if not text:
+        return {}
+    out = {}
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        try:
+            a, b = item.split(":")
+            out[int(a)] = int(b)
+        except ValueError:
+            raise ParameterError(f"The 'label_map' parameter must look like '1:11,2:55'. Got {text!r} instead.") from None
+    for v in out.values():
+        check_param(v in KNOWN_CLASSES or v == 0, "label_map", "train", f"mapping to class codes {KNOWN_CLASSES} (or 0 to ignore)", text)
+    return out
+
+
+def map_labels(labels: np.ndarray, label_map: dict[int, int] | None) -> np.ndarray:
+    """Apply ``label_map`` and set unknown codes to 0 (ignored); returns uint8."""
+    lab = np.asarray(labels).astype(np.int64)
+    if label_map:
+        lut_keys = np.array(list(label_map), np.int64)
+        lut_vals = np.array(list(label_map.values()), np.int64)
+        out = lab.copy()
+        for k, v in zip(lut_keys, lut_vals):
+            out[lab == k] = v
+        lab = out
+    ok = np.isin(lab, KNOWN_CLASSES)
+    return np.where(ok, lab, 0).astype(np.uint8)
+
+
+@dataclass(frozen=True, eq=False)
+class LabelledScene:
+    """One scene ready for training: features of its representatives and labels.
+
+    rep_labels : (m,) uint8, majority class code of each representative (0: none)
+    point_labels : (n,) uint8, mapped class code of every point (0: ignored)
+    inverse : (n,) int64 or None, representative of each point
+    """
+
+    name: str
+    features: object  # FeatureTable of the representatives
+    rep_labels: np.ndarray
+    point_labels: np.ndarray
+    inverse: np.ndarray | None
+    config: dict = field(default_factory=dict)
+
+
+def majority_labels(inverse: np.ndarray | None, labels: np.ndarray, m: int) -> np.ndarray:
+    """Most frequent non-zero code among the points of each representative (0 if none)."""
+    if inverse is None:
+        return labels.copy()
+    codes = np.array((0,) + KNOWN_CLASSES, np.int64)
+    lut = np.zeros(256, np.int64)
+    lut[codes] = np.arange(len(codes))
+    idx = lut[labels.astype(np.int64)]
+    c = len(codes)
+    counts = np.bincount(inverse * c + idx, minlength=m * c).reshape(m, c)
+    counts[:, 0] = 0  # ignored points never win
+    best = counts.argmax(axis=1)
+    best[counts.max(axis=1) == 0] = 0
+    return codes[best].astype(np.uint8)
+
+
+def prepare_scene(source, *, label_field: str = "label", label_map: dict | None = None,
+                  feature_config: dict | None = None, name: str | None = None) -> LabelledScene:
+    """Read (if a path), map labels and compute features of one labelled cloud."""
+    from ..features import compute_voxel_features
+
+    if isinstance(source, PointCloud):
+        cloud = source
+        name = name or cloud.source or "cloud"
+    else:
+        from ..io import read
+
+        cloud = read(source)
+        name = name or str(source)
+    if label_field not in cloud.attributes:
+        raise ReadError(f"{name}: has no {label_field!r} field (fields: {', '.join(sorted(cloud.attributes)) or 'none'}); "
+                        "pass --label-field")
+    labels = map_labels(np.asarray(cloud.attributes[label_field]).reshape(-1), label_map)
+    vf = compute_voxel_features(cloud, **(feature_config or {}))
+    rep = majority_labels(vf.inverse, labels, len(vf.points))
+    return LabelledScene(name, vf.features, rep, labels, vf.inverse, vf.config)
+
+
+@dataclass(frozen=True, eq=False)
+class TrainResult:
+    """A trained model, its held-out metrics and what was trained and tested on."""
+
+    model: PointClassifier
+    metrics: dict
+    train_scenes: tuple[str, ...]
+    test_scenes: tuple[str, ...]
+    split: str
+    n_train_rows: int
+    seconds: float
+
+
+def _subsample(n: int, k: int | None, rng) -> np.ndarray:
+    if k is None or n <= k:
+        return np.arange(n)
+    return np.sort(rng.choice(n, size=k, replace=False))
+
+
+def train_model(
+    sources,
+    *,
+    label_field: str = "label",
+    label_map: dict | str | None = None,
+    split: str = "scene",
+    test_size: float = 0.2,
+    test_sources=None,
+    estimator: str = "random_forest",
+    n_estimators: int = 40,
+    max_depth: int | None = 20,
+    min_samples_leaf: int = 3,
+    class_weight: str | None = None,
+    max_train_rows: int | None = 600_000,
+    feature_config: dict | None = None,
+    random_state: int = 0,
+    n_jobs: int | None = None,
+    scenes: list | None = None,
+) -> TrainResult:
+    """Train a classifier on labelled clouds and score it on held-out data.
+
+    Parameters
+    ----------
+    sources : sequence of paths or PointClouds
+        Labelled clouds, one scene each.
+    label_field : str
+        The attribute that holds the class codes.
+    label_map : dict or "src:dst,..." string
+        Recode another labelling scheme to the class codes (11 Wall, 22
+        Ceiling, 33 Floor, 44 Furniture, 55 Stair, 66 Column, 77 Railing);
+        codes outside those are ignored.
+    split : "scene" or "points"
+        Hold out whole scenes (``ceil(test_size * scenes)``, at least one) or a
+        random ``test_size`` of every scene's representatives.
+    test_sources : sequence or None
+        Explicit held-out scenes (then every ``sources`` scene is trained on).
+    estimator, n_estimators, max_depth, min_samples_leaf, class_weight, n_jobs
+        See :class:`PointClassifier`.
+    max_train_rows : int or None
+        Random subsample of the training representatives (bounds time and model size).
+    feature_config : dict or None
+        Keyword arguments of :func:`~scan2ifc.features.compute_features`.
+    random_state : int
+        Seed of the split, the subsample and the estimator.
+    scenes : list of LabelledScene or None
+        Already prepared scenes (skips reading and features; ``sources`` is then ignored).
+
+    Returns
+    -------
+    TrainResult
+    """
+    t0 = time.perf_counter()
+    check_param(split in ("scene", "points"), "split", "train_model", "'scene' or 'points'", split)
+    check_param(0 < test_size < 1, "test_size", "train_model", "a float in (0, 1)", test_size)
+    if isinstance(label_map, str):
+        label_map = parse_label_map(label_map)
+    rng = np.random.default_rng(random_state)
+    if scenes is None:
+        from ..progress import progress
+
+        scenes = [prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config)
+                  for s in progress(list(sources), "features")]
+    test_scenes = []
+    if test_sources is not None:
+        test_scenes = [s if isinstance(s, LabelledScene) else
+                       prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config)
+                       for s in test_sources]
+    if not scenes:
+        raise ParameterError("train_model needs at least one labelled scene")
+    names = scenes[0].features.names
+    for s in scenes + test_scenes:
+        if s.features.names != names:
+            raise ParameterError(f"{s.name}: its features differ from the other scenes' (use one feature_config)")
+    train_rows, test_parts = [], []
+    if split == "scene" and test_sources is None:
+        if len(scenes) < 2:
+            raise ParameterError("split='scene' needs at least 2 labelled scenes (or use split='points')")
+        k = max(1, int(math.ceil(test_size * len(scenes))))
+        held = set(rng.permutation(len(scenes))[:k].tolist())
+        test_scenes = [s for i, s in enumerate(scenes) if i in held]
+        scenes = [s for i, s in enumerate(scenes) if i not in held]
+    for s in scenes:
+        valid = np.flatnonzero(s.rep_labels > 0)
+        if split == "points" and test_sources is None:
+            perm = rng.permutation(valid)
+            nt = int(round(test_size * len(valid)))
+            test_rows, valid = np.sort(perm[:nt]), np.sort(perm[nt:])
+            test_parts.append((s, test_rows))
+        train_rows.append((s, valid))
+    for s in test_scenes:
+        test_parts.append((s, None))
+    X = np.concatenate([s.features.values[r] for s, r in train_rows])
+    y = np.concatenate([s.rep_labels[r] for s, r in train_rows])
+    if len(np.unique(y)) < 2:
+        raise ParameterError("the training scenes hold fewer than 2 labelled classes")
+    keep = _subsample(len(y), max_train_rows, rng)
+    X, y = X[keep], y[keep]
+    from ..types import FeatureTable
+
+    model = PointClassifier(estimator, n_estimators=n_estimators, max_depth=max_depth,
+                            min_samples_leaf=min_samples_leaf, class_weight=class_weight,
+                            random_state=random_state, n_jobs=n_jobs)
+    log.info("training %s on %d rows of %d features", estimator, len(y), X.shape[1])
+    model.fit(FeatureTable(X, names), y, feature_config=scenes[0].config, label_map=label_map or {},
+              metadata={"train_scenes": [s.name for s in scenes], "test_scenes": [s.name for s, _ in test_parts],
+                        "split": split, "n_train_rows": int(len(y))})
+    del X
+    # held-out evaluation, per original point
+    yt, yp = [], []
+    for s, rows in test_parts:
+        pred_rep = model.predict(s.features)
+        if s.inverse is None:
+            pts = np.arange(len(s.point_labels)) if rows is None else rows
+            t, p = s.point_labels[pts], pred_rep[pts]
+        else:
+            if rows is None:
+                t, p = s.point_labels, pred_rep[s.inverse]
+            else:
+                sel = np.zeros(len(s.rep_labels), bool)
+                sel[rows] = True
+                m = sel[s.inverse]
+                t, p = s.point_labels[m], pred_rep[s.inverse[m]]
+        ok = t > 0
+        yt.append(t[ok])
+        yp.append(p[ok])
+    metrics = evaluate(np.concatenate(yt), np.concatenate(yp), model.classes_) if yt else {}
+    metrics["split"] = split
+    metrics["test_scenes"] = [s.name for s in test_scenes]
+    model.metadata_["held_out"] = {k: metrics[k] for k in ("accuracy", "stair_instance", "mean_iou") if k in metrics}
+    return TrainResult(model, metrics, tuple(s.name for s in scenes), tuple(s.name for s in test_scenes), split,
+                       int(len(y)), time.perf_counter() - t0)

@@ -1,0 +1,52 @@
+"""``scan2ifc [run] SCAN -o OUT.ifc``: the whole pipeline."""
+
+from __future__ import annotations
+
+NAME = "run"
+HELP = "scan to IFC: read, level, classify, extract, fit, check and write (the default command)"
+
+
+def add_arguments(parser) -> None:
+    from ..io.options import add_read_arguments
+
+    parser.add_argument("scan", help="point cloud: PLY, LAS/LAZ, E57, PCD, XYZ/TXT/CSV/PTS")
+    parser.add_argument("-o", "--output", required=True, help="IFC file to write")
+    parser.add_argument("--xlsx", help="also write the Excel parameter sheet (for Revit/Dynamo)")
+    parser.add_argument("--dyn", help="also write the Dynamo graph that reads the Excel sheet")
+    parser.add_argument("--json", dest="json_path", help="also write the measured parameters as JSON")
+    parser.add_argument("--report", help="also write an HTML report with figures")
+    parser.add_argument("--model", help="classifier model file (default: the shipped model)")
+    parser.add_argument("--template", help="force a stair template (name or file)")
+    parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
+    parser.add_argument("--code", action="append", dest="codes", help="stair-code rule set to check (repeatable)")
+    parser.add_argument("--units", choices=["auto", "m", "cm", "mm", "ft", "in"], help="unit of the scan's coordinates")
+    parser.add_argument("--seed", type=int, help="seed for everything random (default 0)")
+    add_read_arguments(parser)
+
+
+def run(args) -> int:
+    from ..io.options import read_kwargs
+    from ..pipeline import run_pipeline, summary_lines
+
+    result = run_pipeline(
+        args.scan,
+        args.output,
+        config=args.config,
+        model=args.model,
+        template=args.template,
+        codes=args.codes,
+        units=args.units,
+        seed=args.seed,
+        xlsx=args.xlsx,
+        dyn=args.dyn,
+        json_path=args.json_path,
+        report=args.report,
+        read_options=read_kwargs(args),
+    )
+    if not args.quiet:
+        print("\n".join(summary_lines(result)))
+    failed = any(
+        (getattr(r, "status", None) or r.get("status")) == "fail" for checks in result.checks for r in checks
+    )
+    # the model is written either way; a failing code check is information, not a crash
+    return 0 if not failed or not args.codes else 1

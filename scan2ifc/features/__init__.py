@@ -1,0 +1,87 @@
+"""Per-point geometric features (thesis section 3.2.1, Table 1, plus a few more).
+
+``compute_features(cloud, radii=(0.1, 0.25, 0.5))`` returns a
+:class:`~scan2ifc.types.FeatureTable` with one row per point. Every feature is
+computed from coordinates only, in a local float32 frame anchored at the
+cloud's minimum corner, so the values do not change when the scene is shifted
+(survey offsets of 1e5 m) and, except ``normal_x`` and ``normal_y``, not when
+it is rotated about z.
+
+Neighbourhoods
+--------------
+Each scale ``r`` takes the neighbours within the radius ``r`` (or the ``k``
+nearest). With ``voxels_per_radius = v`` (default 4) the neighbours at scale
+``r`` are the centroids of voxels of side ``r / v`` (a scale pyramid, as in
+Hackel et al. 2016), so a surface shows about ``pi v^2`` neighbours at every
+scale and the features do not depend on how densely it was scanned; the
+query points are the centroids of the finest voxels (``min(radii) / v``) and
+every original point gets the features of its voxel.
+
+Definitions
+-----------
+With ``lambda1 >= lambda2 >= lambda3 >= 0`` the eigenvalues of the
+neighbourhood's covariance matrix (biased, 1/N) and
+``e_i = lambda_i / (lambda1 + lambda2 + lambda3)``; ``v1`` the eigenvector of
+``lambda1`` and ``n = (Nx, Ny, Nz)`` that of ``lambda3`` (the normal). We use
+the eigenvalues themselves, not their square roots (pgeof's choice for
+linearity, planarity and scattering), following Weinmann et al. 2015 and
+Hackel et al. 2016 whom the thesis cites:
+
+==================== ==============================================================
+linearity            (lambda1 - lambda2) / lambda1
+planarity            (lambda2 - lambda3) / lambda1
+sphericity           lambda3 / lambda1
+omnivariance         (e1 e2 e3)^(1/3)   (normalised eigenvalues: scale-free)
+anisotropy           (lambda1 - lambda3) / lambda1   (= 1 - sphericity)
+eigenentropy         -sum e_i ln e_i
+surface_variation    e3 = lambda3 / (lambda1 + lambda2 + lambda3)
+verticality          1 - |Nz|
+normal_x/_y/_z       n oriented away from a reference point ("positive barycenter",
+                     thesis Fig. 8): ceilings get Nz > 0, floors Nz < 0. The reference
+                     is the mid-height of the point's xy column (``orient="column"``,
+                     default, also right in multi-storey scans) or the cloud's
+                     barycenter (``orient="cloud"``, the thesis). normal_x and
+                     normal_y depend on the scene's azimuth and are not in the
+                     default selection.
+direction_z          |v1_z|: 1 for a vertical line (a baluster), 0 for a horizontal one
+floor_flag           1 if no neighbour is more than ``flag_tolerance`` below the point
+ceiling_flag         1 if no neighbour is more than ``flag_tolerance`` above the point
+density              neighbours / (4/3 pi r^3), per m^3 (of voxel centroids when
+                     the pyramid is on)
+height_above_floor   z - (robust lowest z of the 3 x 3 xy columns around the point)
+height_below_ceiling (robust highest z of those columns) - z
+==================== ==============================================================
+
+Neighbourhoods with fewer than 3 points get 0 for the eigenvalue features and
+the normal. Per-scale names carry the radius: ``planarity_r100mm``.
+"""
+
+from .compute import (  # noqa: F401
+    ALL_FEATURES,
+    COLUMN_FEATURES,
+    DEFAULT_FEATURES,
+    DEFAULT_RADII,
+    SCALE_FEATURES,
+    VoxelFeatures,
+    Voxels,
+    compute_features,
+    compute_voxel_features,
+    feature_names,
+    scale_suffix,
+    voxelize,
+)
+
+__all__ = [
+    "compute_features",
+    "compute_voxel_features",
+    "feature_names",
+    "voxelize",
+    "Voxels",
+    "VoxelFeatures",
+    "ALL_FEATURES",
+    "DEFAULT_FEATURES",
+    "DEFAULT_RADII",
+    "SCALE_FEATURES",
+    "COLUMN_FEATURES",
+    "scale_suffix",
+]

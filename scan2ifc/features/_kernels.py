@@ -1,0 +1,442 @@
+"""Compiled kernels of the feature stage (numba, cached on disk).
+
+One fused pass per neighbourhood scale: for every query point the neighbours
+within the radius are found in a voxel grid over spatially sorted points, their
+first and second moments accumulated, the 3x3 covariance decomposed in closed
+form and every descriptor written straight into the caller's output table. No
+neighbour list is ever materialised, which is what keeps this fast and the
+memory bounded (the output table is the only thing that grows with ``n``).
+
+Column indices of the raw descriptor vector (see :data:`RAW_NAMES`) are the
+contract between this module and :mod:`scan2ifc.features.compute`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: order of the raw per-scale descriptors the kernels produce
+RAW_NAMES = (
+    "linearity",
+    "planarity",
+    "sphericity",
+    "omnivariance",
+    "anisotropy",
+    "eigenentropy",
+    "surface_variation",
+    "verticality",
+    "normal_x",
+    "normal_y",
+    "normal_z",
+    "direction_z",
+    "floor_flag",
+    "ceiling_flag",
+    "density",
+)
+N_RAW = len(RAW_NAMES)
+
+_TWO_PI_3 = 2.0 * math.pi / 3.0
+
+
+@nb.njit(cache=True, inline="always")
+def _eigvec(a00, a01, a02, a11, a12, a22, lam, tiny):
+    """Unit eigenvector of the symmetric 3x3 matrix for eigenvalue ``lam``.
+
+    The eigenvector is orthogonal to every row of ``A - lam I``; the cross
+    product of the two rows spanning the largest area is the best-conditioned
+    estimate. Returns a zero vector when the eigenvalue is degenerate (rank < 2).
+    """
+    r0x, r0y, r0z = a00 - lam, a01, a02
+    r1x, r1y, r1z = a01, a11 - lam, a12
+    r2x, r2y, r2z = a02, a12, a22 - lam
+    # r0 x r1
+    c0x = r0y * r1z - r0z * r1y
+    c0y = r0z * r1x - r0x * r1z
+    c0z = r0x * r1y - r0y * r1x
+    # r0 x r2
+    c1x = r0y * r2z - r0z * r2y
+    c1y = r0z * r2x - r0x * r2z
+    c1z = r0x * r2y - r0y * r2x
+    # r1 x r2
+    c2x = r1y * r2z - r1z * r2y
+    c2y = r1z * r2x - r1x * r2z
+    c2z = r1x * r2y - r1y * r2x
+    n0 = c0x * c0x + c0y * c0y + c0z * c0z
+    n1 = c1x * c1x + c1y * c1y + c1z * c1z
+    n2 = c2x * c2x + c2y * c2y + c2z * c2z
+    if n0 >= n1 and n0 >= n2:
+        vx, vy, vz, nn = c0x, c0y, c0z, n0
+    elif n1 >= n2:
+        vx, vy, vz, nn = c1x, c1y, c1z, n1
+    else:
+        vx, vy, vz, nn = c2x, c2y, c2z, n2
+    if nn <= tiny:
+        return 0.0, 0.0, 0.0
+    inv = 1.0 / math.sqrt(nn)
+    return vx * inv, vy * inv, vz * inv
+
+
+@nb.njit(cache=True, fastmath=True)
+def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, volume, ref_dz, out, row, cols, vals):
+    """Write the descriptors of one neighbourhood into ``out[row, cols[j]]``.
+
+    Moments are of the offsets ``d = p_neighbour - p_query`` (float64), which
+    keeps the covariance well conditioned far from the origin. ``ref_dz`` is
+    ``z_query - z_reference`` of the normal-orientation reference (the
+    barycenter), ``volume`` the neighbourhood volume for the density,
+    ``below`` / ``above`` the numbers of neighbours more than the flag
+    tolerance below / above the query.
+    ``cols[j] < 0`` skips descriptor ``j``; ``vals`` is (N_RAW,) float64 scratch.
+    """
+    vals[:] = 0.0
+    vals[14] = count / volume
+    if count >= 1:
+        vals[12] = 1.0 if below < 0.5 else 0.0
+        vals[13] = 1.0 if above < 0.5 else 0.0
+    if count >= 3:
+        s1x, s1y, s1z = np.float64(s1x), np.float64(s1y), np.float64(s1z)
+        inv_n = 1.0 / count
+        mx, my, mz = s1x * inv_n, s1y * inv_n, s1z * inv_n
+        a00 = sxx * inv_n - mx * mx
+        a01 = sxy * inv_n - mx * my
+        a02 = sxz * inv_n - mx * mz
+        a11 = syy * inv_n - my * my
+        a12 = syz * inv_n - my * mz
+        a22 = szz * inv_n - mz * mz
+        # closed-form eigenvalues of a symmetric 3x3 matrix (trigonometric method)
+        q = (a00 + a11 + a22) / 3.0
+        p1 = a01 * a01 + a02 * a02 + a12 * a12
+        b00, b11, b22 = a00 - q, a11 - q, a22 - q
+        p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+        if p2 > 1e-30 * max(q * q, 1e-300):
+            p = math.sqrt(p2 / 6.0)
+            ip = 1.0 / p
+            c00, c11, c22 = b00 * ip, b11 * ip, b22 * ip
+            c01, c02, c12 = a01 * ip, a02 * ip, a12 * ip
+            det = c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02) + c02 * (c01 * c12 - c11 * c02)
+            r = 0.5 * det
+            if r <= -1.0:
+                phi = math.pi / 3.0
+            elif r >= 1.0:
+                phi = 0.0
+            else:
+                phi = math.acos(r) / 3.0
+            l1 = q + 2.0 * p * math.cos(phi)
+            l3 = q + 2.0 * p * math.cos(phi + _TWO_PI_3)
+            l2 = 3.0 * q - l1 - l3
+        else:
+            l1 = l2 = l3 = q
+        l1 = max(l1, 0.0)
+        l2 = min(max(l2, 0.0), l1)
+        l3 = min(max(l3, 0.0), l2)
+        tot = l1 + l2 + l3
+        if l1 > 0.0 and tot > 0.0:
+            inv1 = 1.0 / l1
+            e1, e2, e3 = l1 / tot, l2 / tot, l3 / tot
+            vals[0] = (l1 - l2) * inv1
+            vals[1] = (l2 - l3) * inv1
+            vals[2] = l3 * inv1
+            vals[3] = (e1 * e2 * e3) ** (1.0 / 3.0)
+            vals[4] = (l1 - l3) * inv1
+            ent = 0.0
+            if e1 > 0.0:
+                ent -= e1 * math.log(e1)
+            if e2 > 0.0:
+                ent -= e2 * math.log(e2)
+            if e3 > 0.0:
+                ent -= e3 * math.log(e3)
+            vals[5] = ent
+            vals[6] = e3
+            # principal direction (largest eigenvalue)
+            # a cross product of two rows of A - lam I is ~ (gap between the other
+            # two eigenvalues) * l1; below 1e-6 of l1^2 the direction is noise
+            tiny = (1e-6 * l1 * l1) ** 2
+            ux, uy, uz = _eigvec(a00, a01, a02, a11, a12, a22, l1, tiny)
+            # normal (smallest eigenvalue)
+            nx, ny, nz = _eigvec(a00, a01, a02, a11, a12, a22, l3, tiny)
+            if nx == 0.0 and ny == 0.0 and nz == 0.0:
+                # degenerate (a line or a blob): any normal is as good; take the one
+                # orthogonal to the principal direction in its vertical plane, which
+                # is deterministic and unchanged by a rotation about z
+                if ux == 0.0 and uy == 0.0 and uz == 0.0:
+                    ux, uy, uz = 1.0, 0.0, 0.0
+                hx, hy = -uy, ux  # z x u
+                nx = uy * 0.0 - uz * hy
+                ny = uz * hx - ux * 0.0
+                nz = ux * hy - uy * hx
+                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+                if nn > 0.0:
+                    nx, ny, nz = nx / nn, ny / nn, nz / nn
+                else:  # vertical line: the normal is horizontal, any azimuth
+                    nx, ny, nz = 1.0, 0.0, 0.0
+            # orient away from the barycenter (thesis sec. 3.2.1, "positive
+            # barycenter"): ceilings get +z, floors -z. Only the z part of
+            # (p - barycenter) is used, so the sign is unchanged by a rotation
+            # about z or a shift of the scene.
+            if nz * ref_dz < 0.0:
+                nx, ny, nz = -nx, -ny, -nz
+            vals[7] = 1.0 - abs(nz)
+            vals[8] = nx
+            vals[9] = ny
+            vals[10] = nz
+            vals[11] = abs(uz)
+    for j in range(N_RAW):
+        c = cols[j]
+        if c >= 0:
+            out[row, c] = vals[j]
+
+
+@nb.njit(cache=True, parallel=True, fastmath=True)
+def radius_kernel(P, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, volume, ref_z, flag_tol, out, cols):
+    """Descriptors of every query over its neighbours within ``radius``.
+
+    Parameters
+    ----------
+    P : (m, 3) float32, neighbour points sorted by grid-cell key
+    ukeys : (c,) int64 sorted unique cell keys of P; starts : (c + 1,) int64
+        P[starts[i]:starts[i+1]] lie in cell ukeys[i]
+    Q : (q, 3) float32 query points sorted by grid-cell key; qrows : (q,) int64
+        the output row of each query
+    qgroups : (g + 1,) int64 boundaries of equal-cell runs of Q; qkeys : (g,) their keys
+    nx, nxy : grid strides (cells are ``radius`` wide, the grid is padded by one cell)
+    ref_z : (q,) float32 z of the orientation reference of each query (by output row)
+    out : (q, k) float32 output; cols : (N_RAW,) int64 target column or -1
+
+    The queries of one cell share their candidates (the 27 cells around it),
+    which are gathered once into contiguous buffers relative to the cell's
+    first query; the distance test and the sums are then branch-free so the
+    compiler vectorises them. float32 is enough there: offsets are below a
+    metre and the covariance is formed relative to the query point.
+    """
+    r2 = np.float32(radius * radius)
+    tol = np.float32(flag_tol)
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    ngroups = len(qgroups) - 1
+    for g in nb.prange(ngroups):
+        key = qkeys[g]
+        lo_idx = np.empty(9, np.int64)
+        hi_idx = np.empty(9, np.int64)
+        t = 0
+        total = 0
+        for dz in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                k0 = key + dy * nx + dz * nxy - 1
+                a = np.searchsorted(ukeys, k0)
+                b = np.searchsorted(ukeys, k0 + 2, side="right")
+                lo_idx[t] = starts[a]
+                hi_idx[t] = starts[b]
+                total += starts[b] - starts[a]
+                t += 1
+        g0 = qgroups[g]
+        ox = Q[g0, 0]
+        oy = Q[g0, 1]
+        oz = Q[g0, 2]
+        bx = np.empty(total, np.float32)
+        by = np.empty(total, np.float32)
+        bz = np.empty(total, np.float32)
+        u = 0
+        for t in range(9):
+            for j in range(lo_idx[t], hi_idx[t]):
+                bx[u] = P[j, 0] - ox
+                by[u] = P[j, 1] - oy
+                bz[u] = P[j, 2] - oz
+                u += 1
+        vals = np.empty(N_RAW)
+        for qi in range(g0, qgroups[g + 1]):
+            qx = Q[qi, 0] - ox
+            qy = Q[qi, 1] - oy
+            qz = Q[qi, 2] - oz
+            cnt = zero
+            s1x = s1y = s1z = zero
+            sxx = sxy = sxz = syy = syz = szz = zero
+            below = zero
+            above = zero
+            for j in range(total):
+                dx = bx[j] - qx
+                dy_ = by[j] - qy
+                dz_ = bz[j] - qz
+                w = one if dx * dx + dy_ * dy_ + dz_ * dz_ <= r2 else zero
+                cnt += w
+                wx = w * dx
+                wy = w * dy_
+                wz = w * dz_
+                s1x += wx
+                s1y += wy
+                s1z += wz
+                sxx += wx * dx
+                sxy += wx * dy_
+                sxz += wx * dz_
+                syy += wy * dy_
+                syz += wy * dz_
+                szz += wz * dz_
+                below += w if dz_ < -tol else zero
+                above += w if dz_ > tol else zero
+            row = qrows[qi]
+            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, volume,
+                     np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals)
+
+
+@nb.njit(cache=True, parallel=True)
+def knn_kernel(P, Q, nbr, dist, ref_z, flag_tol, out, cols, row0):
+    """Descriptors of queries ``Q`` over given neighbour indices ``nbr`` (q, k) into P.
+
+    The density uses the sphere through the farthest neighbour (``dist[:, -1]``).
+    Rows are written at ``row0 + i`` so the caller can work in chunks.
+    """
+    for i in nb.prange(nbr.shape[0]):
+        vals = np.empty(N_RAW)
+        qx = np.float64(Q[i, 0])
+        qy = np.float64(Q[i, 1])
+        qz = np.float64(Q[i, 2])
+        cnt = 0
+        s1x = s1y = s1z = 0.0
+        sxx = sxy = sxz = syy = syz = szz = 0.0
+        below = 0.0
+        above = 0.0
+        for t in range(nbr.shape[1]):
+            j = nbr[i, t]
+            if j < 0 or j >= P.shape[0]:
+                continue
+            dx = np.float64(P[j, 0]) - qx
+            dy_ = np.float64(P[j, 1]) - qy
+            dz_ = np.float64(P[j, 2]) - qz
+            cnt += 1
+            s1x += dx
+            s1y += dy_
+            s1z += dz_
+            sxx += dx * dx
+            sxy += dx * dy_
+            sxz += dx * dz_
+            syy += dy_ * dy_
+            syz += dy_ * dz_
+            szz += dz_ * dz_
+            if dz_ < -flag_tol:
+                below += 1.0
+            if dz_ > flag_tol:
+                above += 1.0
+        rk = dist[i, dist.shape[1] - 1]
+        vol = 4.0 / 3.0 * math.pi * max(rk, 1e-6) ** 3
+        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, vol,
+                 qz - np.float64(ref_z[i]), out, row0 + i, cols, vals)
+
+
+@nb.njit(cache=True)
+def group_centroids(xyz, order, bounds, origin):
+    """Centroids (float64 accumulation) of runs ``order[bounds[i]:bounds[i+1]]`` of ``xyz``.
+
+    ``origin`` is subtracted first so that float64 sums of large survey
+    coordinates stay exact; the result is relative to ``origin``, as float32.
+    """
+    m = len(bounds) - 1
+    out = np.empty((m, 3), np.float32)
+    for i in range(m):
+        sx = sy = sz = 0.0
+        a, b = bounds[i], bounds[i + 1]
+        for t in range(a, b):
+            j = order[t]
+            sx += np.float64(xyz[j, 0]) - origin[0]
+            sy += np.float64(xyz[j, 1]) - origin[1]
+            sz += np.float64(xyz[j, 2]) - origin[2]
+        inv = 1.0 / (b - a)
+        out[i, 0] = sx * inv
+        out[i, 1] = sy * inv
+        out[i, 2] = sz * inv
+    return out
+
+
+@nb.njit(cache=True)
+def scatter_inverse(order, bounds, n):
+    """Inverse index: ``inv[order[t]] = i`` for ``bounds[i] <= t < bounds[i+1]``."""
+    inv = np.empty(n, np.int64)
+    for i in range(len(bounds) - 1):
+        for t in range(bounds[i], bounds[i + 1]):
+            inv[order[t]] = i
+    return inv
+
+
+@nb.njit(cache=True)
+def grid_keys(xyz, origin, inv_size, nx, nxy):
+    """Linear cell key ``ix + nx * iy + nxy * iz`` of every point (float64 maths)."""
+    n = xyz.shape[0]
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        ix = np.int64(math.floor((np.float64(xyz[i, 0]) - origin[0]) * inv_size))
+        iy = np.int64(math.floor((np.float64(xyz[i, 1]) - origin[1]) * inv_size))
+        iz = np.int64(math.floor((np.float64(xyz[i, 2]) - origin[2]) * inv_size))
+        keys[i] = ix + nx * iy + nxy * iz
+    return keys
+
+
+@nb.njit(cache=True)
+def run_bounds(sorted_keys):
+    """Start indices of runs of equal values in ``sorted_keys``, plus ``len``."""
+    n = len(sorted_keys)
+    if n == 0:
+        return np.zeros(1, np.int64)
+    count = 1
+    for i in range(1, n):
+        if sorted_keys[i] != sorted_keys[i - 1]:
+            count += 1
+    out = np.empty(count + 1, np.int64)
+    out[0] = 0
+    t = 1
+    for i in range(1, n):
+        if sorted_keys[i] != sorted_keys[i - 1]:
+            out[t] = i
+            t += 1
+    out[count] = n
+    return out
+
+
+@nb.njit(cache=True)
+def column_quantiles(z, order, bounds, q):
+    """Robust low and high z of each column: the ``q`` and ``1 - q`` order statistics.
+
+    ``order[bounds[i]:bounds[i+1]]`` indexes the points of column ``i``.
+    """
+    m = len(bounds) - 1
+    lo = np.empty(m, np.float32)
+    hi = np.empty(m, np.float32)
+    for i in range(m):
+        a, b = bounds[i], bounds[i + 1]
+        vals = np.empty(b - a, np.float32)
+        for t in range(a, b):
+            vals[t - a] = z[order[t]]
+        vals.sort()
+        k = int(q * (b - a))
+        lo[i] = vals[k]
+        hi[i] = vals[b - a - 1 - k]
+    return lo, hi
+
+
+@nb.njit(cache=True, inline="always")
+def _spread3(v):
+    """Spread the low 21 bits of ``v`` to every third bit (Morton encoding)."""
+    v &= 0x1FFFFF
+    v = (v | (v << 32)) & 0x1F00000000FFFF
+    v = (v | (v << 16)) & 0x1F0000FF0000FF
+    v = (v | (v << 8)) & 0x100F00F00F00F00F
+    v = (v | (v << 4)) & 0x10C30C30C30C30C3
+    v = (v | (v << 2)) & 0x1249249249249249
+    return v
+
+
+@nb.njit(cache=True)
+def morton_keys(xyz, origin, inv_size):
+    """Morton (z-order) key of every point's cell; cells must number < 2**21 per axis.
+
+    Sorting by it puts points that are close in space close in memory at
+    every scale, which is what makes the neighbourhood passes cache-friendly.
+    """
+    n = xyz.shape[0]
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        ix = np.int64(math.floor((np.float64(xyz[i, 0]) - origin[0]) * inv_size))
+        iy = np.int64(math.floor((np.float64(xyz[i, 1]) - origin[1]) * inv_size))
+        iz = np.int64(math.floor((np.float64(xyz[i, 2]) - origin[2]) * inv_size))
+        keys[i] = _spread3(ix) | (_spread3(iy) << 1) | (_spread3(iz) << 2)
+    return keys

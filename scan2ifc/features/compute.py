@@ -1,0 +1,391 @@
+"""Per-point geometric features: voxel pyramid, radius / k-nearest neighbourhoods, column heights.
+
+See the package docstring (:mod:`scan2ifc.features`) for the definition of every feature.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, check_param
+from ..types import FeatureTable, PointCloud
+from . import _kernels as K
+
+log = logging.getLogger(__name__)
+
+#: per-scale descriptors, in kernel order
+SCALE_FEATURES = K.RAW_NAMES
+#: descriptors computed once per point from its xy column
+COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling")
+#: every feature name (without the scale suffix)
+ALL_FEATURES = SCALE_FEATURES + COLUMN_FEATURES
+#: the default selection: everything except the x and y components of the normal,
+#: which change when the scene is rotated about z (scans come at any azimuth)
+DEFAULT_FEATURES = tuple(f for f in ALL_FEATURES if f not in ("normal_x", "normal_y"))
+#: default neighbourhood radii in metres: a step's tread (0.1), a step with its
+#: riser (0.25) and several steps of a flight (0.5)
+DEFAULT_RADII = (0.1, 0.25, 0.5)
+
+_FUNC = "compute_features"
+
+
+def scale_suffix(radius: float) -> str:
+    """Suffix of a per-scale feature name: ``_r100mm`` for a 0.1 m radius."""
+    return f"_r{int(round(radius * 1000))}mm"
+
+
+def feature_names(radii=DEFAULT_RADII, features=DEFAULT_FEATURES) -> tuple[str, ...]:
+    """The column names :func:`compute_features` produces for these settings, in order."""
+    names = []
+    for r in radii:
+        names += [f + scale_suffix(r) for f in SCALE_FEATURES if f in features]
+    names += [f for f in COLUMN_FEATURES if f in features]
+    return tuple(names)
+
+
+@dataclass(frozen=True)
+class Voxels:
+    """A voxel grid over a cloud: one representative (the centroid) per occupied voxel.
+
+    centroids : (m, 3) float32, metres relative to ``origin``
+    inverse : (n,) int64, the voxel of every input point
+    counts : (m,) int64, points per voxel
+    origin : (3,) float64, the grid's corner (the input's minimum)
+    """
+
+    centroids: np.ndarray
+    inverse: np.ndarray
+    counts: np.ndarray
+    origin: np.ndarray
+
+
+def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
+    """Group points into cubic voxels of ``voxel_size`` metres.
+
+    The grid is anchored at ``origin`` (default: the per-axis minimum of
+    ``xyz``), so shifting a scene shifts its grid with it. Sums run in float64
+    relative to the origin, so coordinates of 1e6 m lose nothing.
+
+    Parameters
+    ----------
+    xyz : (n, 3) float array
+    voxel_size : float, metres
+
+    Returns
+    -------
+    Voxels
+    """
+    check_param(np.isfinite(voxel_size) and voxel_size > 0, "voxel_size", "voxelize", "a float in (0, inf)", voxel_size)
+    xyz = np.asarray(xyz)
+    n = len(xyz)
+    if origin is None:
+        origin = xyz.min(axis=0).astype(np.float64) if n else np.zeros(3)
+    origin = np.asarray(origin, np.float64)
+    if n == 0:
+        return Voxels(np.zeros((0, 3), np.float32), np.zeros(0, np.int64), np.zeros(0, np.int64), origin)
+    keys = _cell_keys(xyz, origin, voxel_size)
+    order = np.argsort(keys, kind="stable")
+    bounds = K.run_bounds(keys[order])
+    del keys
+    centroids = K.group_centroids(xyz, order, bounds, origin)
+    inverse = K.scatter_inverse(order, bounds, n)
+    return Voxels(centroids, inverse, np.diff(bounds), origin)
+
+
+def _cell_keys(xyz, origin, cell):
+    """Morton keys of the cells of side ``cell`` (linear keys for huge extents)."""
+    ext = (xyz.max(axis=0).astype(np.float64) - origin) / cell
+    if ext.max() < 2**21 - 2:
+        return K.morton_keys(xyz, origin, 1.0 / cell)
+    nx, ny = int(ext[0]) + 2, int(ext[1]) + 2
+    check_param(float(nx) * ny * (ext[2] + 2) < 2**62, "voxel_size", "voxelize", "large enough to index the cloud's extent", cell)
+    return K.grid_keys(xyz, origin, 1.0 / cell, nx, nx * ny)
+
+
+def spatial_order(xyz, cell, origin=None) -> np.ndarray:
+    """Permutation that sorts points along a Morton curve over cells of side ``cell``."""
+    if origin is None:
+        origin = xyz.min(axis=0).astype(np.float64)
+    return np.argsort(_cell_keys(xyz, np.asarray(origin, np.float64), cell), kind="stable")
+
+
+@dataclass(frozen=True)
+class VoxelFeatures:
+    """Features of the representatives of a cloud, and which representative each point has.
+
+    features : FeatureTable with one row per representative (m rows)
+    points : (m, 3) float32, the representatives, metres relative to ``origin``
+    inverse : (n,) int64 or None, the representative of every input point
+        (None: the representatives are the points themselves)
+    origin : (3,) float64, world coordinates of the local frame's origin
+    config : the feature settings, as keyword arguments of :func:`compute_features`
+    """
+
+    features: FeatureTable
+    points: np.ndarray
+    inverse: np.ndarray | None
+    origin: np.ndarray
+    config: dict = field(default_factory=dict)
+
+    def per_point(self) -> FeatureTable:
+        """The features of every input point (each gets its representative's row)."""
+        if self.inverse is None:
+            return self.features
+        return FeatureTable(self.features.values[self.inverse], self.features.names)
+
+
+def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quantile, flag_tolerance, orient, features):
+    check_param(isinstance(radii, (tuple, list)) and len(radii) > 0, "radii", _FUNC, "a non-empty sequence of floats in (0, inf)", radii)
+    for r in radii:
+        check_param(isinstance(r, (int, float)) and math.isfinite(r) and r > 0, "radii", _FUNC, "a non-empty sequence of floats in (0, inf)", radii)
+    check_param(len(set(scale_suffix(r) for r in radii)) == len(radii), "radii", _FUNC, "distinct to the millimetre", radii)
+    check_param(k is None or (isinstance(k, int) and k >= 3), "k", _FUNC, "None or an int >= 3", k)
+    check_param(voxel_size is None or (isinstance(voxel_size, (int, float)) and voxel_size > 0), "voxel_size", _FUNC, "None or a float in (0, inf)", voxel_size)
+    check_param(voxels_per_radius is None or (isinstance(voxels_per_radius, (int, float)) and voxels_per_radius >= 1), "voxels_per_radius", _FUNC, "None or a float in [1, inf)", voxels_per_radius)
+    check_param(isinstance(column_size, (int, float)) and column_size > 0, "column_size", _FUNC, "a float in (0, inf)", column_size)
+    check_param(isinstance(column_quantile, (int, float)) and 0 <= column_quantile < 0.5, "column_quantile", _FUNC, "a float in [0, 0.5)", column_quantile)
+    check_param(isinstance(flag_tolerance, (int, float)) and flag_tolerance >= 0, "flag_tolerance", _FUNC, "a float in [0, inf)", flag_tolerance)
+    check_param(orient in ("column", "cloud"), "orient", _FUNC, "'column' or 'cloud'", orient)
+    unknown = [f for f in features if f not in ALL_FEATURES]
+    check_param(not unknown and len(features) > 0, "features", _FUNC, f"a non-empty selection of {ALL_FEATURES}", tuple(features))
+
+
+def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
+    """Robust floor below and ceiling above every point, from its 3 x 3 block of xy columns.
+
+    Each column's floor is its ``quantile`` lowest z (so a few stray points
+    below a floor do not count), its ceiling the ``1 - quantile`` highest; the
+    point's floor is the lowest of the nine columns around it and its ceiling
+    the highest, which bridges floor hidden under a stair or furniture.
+    """
+    inv = 1.0 / column_size
+    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64) + 1
+    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64) + 1
+    nx, ny = int(cx.max()) + 2, int(cy.max()) + 2
+    key = cx + nx * cy
+    order = np.argsort(key, kind="stable")
+    bounds = K.run_bounds(key[order])
+    lo, hi = K.column_quantiles(pts[:, 2], order, bounds, float(quantile))
+    ukey = key[order[bounds[:-1]]]
+    floor = np.full(nx * ny, np.inf, np.float32)
+    ceil = np.full(nx * ny, -np.inf, np.float32)
+    floor[ukey] = lo
+    ceil[ukey] = hi
+    floor = floor.reshape(ny, nx)
+    ceil = ceil.reshape(ny, nx)
+    f3 = floor.copy()
+    c3 = ceil.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx == 0 and dy == 0:
+                continue
+            # the grid has an empty ring around it, so rolling never wraps data
+            np.minimum(f3, np.roll(floor, (dy, dx), axis=(0, 1)), out=f3)
+            np.maximum(c3, np.roll(ceil, (dy, dx), axis=(0, 1)), out=c3)
+    f3 = f3.reshape(-1)[key]
+    c3 = c3.reshape(-1)[key]
+    return f3, c3
+
+
+def _radius_scale(L, Q, radius, ref_z, flag_tol, out, cols):
+    inv = 1.0 / radius
+    ext = np.maximum(L.max(axis=0), Q.max(axis=0)).astype(np.float64) * inv
+    nx, ny = int(ext[0]) + 3, int(ext[1]) + 3
+    origin = np.full(3, -radius)
+    lkeys = K.grid_keys(L, origin, inv, nx, nx * ny)
+    lorder = np.argsort(lkeys, kind="stable")
+    lkeys = lkeys[lorder]
+    Ls = np.ascontiguousarray(L[lorder])
+    lb = K.run_bounds(lkeys)
+    ukeys = lkeys[lb[:-1]]
+    del lkeys
+    if Q is L:  # queries are the neighbours themselves: one sort serves both
+        Qs, qorder, qb, qgk = Ls, lorder, lb, ukeys
+    else:
+        qkeys = K.grid_keys(Q, origin, inv, nx, nx * ny)
+        qorder = np.argsort(qkeys, kind="stable")
+        qs = qkeys[qorder]
+        qb = K.run_bounds(qs)
+        qgk = qs[qb[:-1]]
+        del qkeys, qs
+        Qs = np.ascontiguousarray(Q[qorder])
+    volume = 4.0 / 3.0 * math.pi * radius**3
+    K.radius_kernel(Ls, ukeys, lb, Qs, qorder, qb, qgk, nx, nx * ny, radius, volume, ref_z, flag_tol, out, cols)
+
+
+def _knn_scale(L, Q, k, ref_z, flag_tol, out, cols, chunk_size):
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(L)
+    kk = min(k, len(L))
+    for a in range(0, len(Q), chunk_size):
+        b = min(a + chunk_size, len(Q))
+        dist, nbr = tree.query(Q[a:b], k=kk, workers=1)
+        if kk == 1:
+            dist, nbr = dist[:, None], nbr[:, None]
+        nbr = nbr.astype(np.int64)
+        nbr[nbr >= len(L)] = -1
+        K.knn_kernel(L, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a)
+
+
+def compute_voxel_features(
+    cloud: PointCloud,
+    *,
+    radii=DEFAULT_RADII,
+    k: int | None = None,
+    voxel_size: float | None = None,
+    voxels_per_radius: float | None = 4.0,
+    column_size: float = 0.5,
+    column_quantile: float = 0.005,
+    flag_tolerance: float = 0.02,
+    orient: str = "column",
+    features=DEFAULT_FEATURES,
+    chunk_size: int = 1_000_000,
+) -> VoxelFeatures:
+    """Features of a cloud's representatives (voxel centroids, or the points themselves).
+
+    Same parameters as :func:`compute_features`; the rows are per representative
+    and ``inverse`` maps every input point to its row. The classifier predicts
+    on these rows and spreads the labels back, which is much cheaper than
+    predicting every point of a dense scan.
+    """
+    radii = tuple(float(r) for r in radii) if isinstance(radii, (tuple, list)) else radii
+    features = tuple(features)
+    _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quantile, flag_tolerance, orient, features)
+    check_param(isinstance(chunk_size, int) and chunk_size > 0, "chunk_size", _FUNC, "an int in [1, inf)", chunk_size)
+    config = dict(
+        radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
+        column_size=float(column_size), column_quantile=float(column_quantile),
+        flag_tolerance=float(flag_tolerance), orient=orient, features=features,
+    )
+    names = feature_names(radii, features)
+    n = len(cloud)
+    if n == 0:
+        return VoxelFeatures(FeatureTable(np.zeros((0, len(names)), np.float32), names), np.zeros((0, 3), np.float32), None, np.zeros(3), config)
+    xyz = cloud.xyz
+    if not np.isfinite(xyz).all():
+        raise ParameterError(f"{cloud.source or 'cloud'}: has non-finite coordinates; drop them before computing features")
+    origin = xyz.min(axis=0)
+    base = voxel_size
+    if base is None and voxels_per_radius is not None:
+        base = min(radii) / voxels_per_radius
+    if base is not None:
+        vox = voxelize(xyz, base, origin=origin)
+        B, inverse = vox.centroids, vox.inverse
+        log.debug("voxelised %d points into %d voxels of %.3f m", n, len(B), base)
+    else:
+        # full resolution: still sort the points along a Morton curve so that
+        # neighbours are close in memory; ``inverse`` undoes the sort
+        order = spatial_order(xyz, min(radii) / 2.0, origin)
+        B = (xyz[order] - origin).astype(np.float32)
+        inverse = np.empty(n, np.int64)
+        inverse[order] = np.arange(n)
+        del order
+    m = len(B)
+    out = np.zeros((m, len(names)), np.float32)
+    floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
+    if orient == "column":
+        ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
+    else:
+        ref_z = np.full(m, B[:, 2].astype(np.float64).mean(), np.float32)
+    col = 0
+    from ..progress import progress
+
+    for r in progress(radii, "features"):
+        cols = np.full(K.N_RAW, -1, np.int64)
+        for j, f in enumerate(SCALE_FEATURES):
+            if f in features:
+                cols[j] = col
+                col += 1
+        level = B
+        if voxels_per_radius is not None and r / voxels_per_radius > 1.001 * (base or 0.0):
+            level = voxelize(B, r / voxels_per_radius, origin=np.zeros(3)).centroids
+        if k is None:
+            _radius_scale(level, B, r, ref_z, flag_tolerance, out, cols)
+        else:
+            _knn_scale(level, B, k, ref_z, flag_tolerance, out, cols, chunk_size)
+    if "height_above_floor" in features:
+        out[:, col] = B[:, 2] - floor_z
+        col += 1
+    if "height_below_ceiling" in features:
+        out[:, col] = ceil_z - B[:, 2]
+        col += 1
+    return VoxelFeatures(FeatureTable(out, names), B, inverse, origin, config)
+
+
+def compute_features(
+    cloud: PointCloud,
+    *,
+    radii=DEFAULT_RADII,
+    k: int | None = None,
+    voxel_size: float | None = None,
+    voxels_per_radius: float | None = 4.0,
+    column_size: float = 0.5,
+    column_quantile: float = 0.005,
+    flag_tolerance: float = 0.02,
+    orient: str = "column",
+    features=DEFAULT_FEATURES,
+    chunk_size: int = 1_000_000,
+) -> FeatureTable:
+    """Geometric features of every point of ``cloud`` at one or more scales.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        Any size; only coordinates are used (never colour or intensity).
+    radii : sequence of float, metres
+        Neighbourhood radius of each scale; every per-scale feature gets the
+        suffix of its radius (``planarity_r100mm``).
+    k : int or None
+        If set, each scale uses the ``k`` nearest representatives instead of
+        all within the radius (the radius still sets that scale's voxel size).
+    voxel_size : float or None, metres
+        Downsample the cloud to one centroid per voxel first; every point gets
+        the features of its voxel. None: ``min(radii) / voxels_per_radius``.
+    voxels_per_radius : float or None
+        Scale pyramid: the neighbours at radius ``r`` are voxel centroids of
+        side ``r / voxels_per_radius`` (about ``pi * voxels_per_radius**2``
+        neighbours on a surface whatever the scan density). None: every scale
+        searches the full-resolution points (and with ``voxel_size=None`` no
+        downsampling at all).
+    column_size : float, metres
+        Side of the xy columns whose robust lowest and highest z give the floor
+        below and the ceiling above a point.
+    column_quantile : float
+        Fraction of a column's lowest (highest) points ignored as strays.
+    flag_tolerance : float, metres
+        A point is on a floor (ceiling) when no neighbour is more than this
+        below (above) it.
+    orient : "column" or "cloud"
+        Reference the normals are oriented away from: the mid-height of the
+        point's column (robust in multi-storey scans), or the cloud's
+        barycenter (the thesis).
+    features : sequence of str
+        Which features to compute (names of :data:`ALL_FEATURES`).
+    chunk_size : int
+        Queries per chunk of the k-nearest search (bounds its memory).
+
+    Returns
+    -------
+    FeatureTable
+        ``values`` (n, k) float32 and the column names.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scan2ifc.types import PointCloud
+    >>> g = np.mgrid[0:1:0.02, 0:1:0.02].reshape(2, -1).T
+    >>> plane = PointCloud(np.c_[g, np.zeros(len(g))])
+    >>> t = compute_features(plane, radii=(0.1,), voxels_per_radius=None)
+    >>> round(float(np.median(t.column("planarity_r100mm"))), 2)
+    1.0
+    """
+    return compute_voxel_features(
+        cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
+        column_size=column_size, column_quantile=column_quantile, flag_tolerance=flag_tolerance,
+        orient=orient, features=features, chunk_size=chunk_size,
+    ).per_point()

@@ -1,0 +1,403 @@
+"""The whole pipeline, scan to IFC, in one call.
+
+    read -> (units, level) -> classify (features + model) -> extract -> fit -> checks -> IFC (+ exports)
+
+Every stage's settings come from one configuration whose sections are exactly
+the keyword arguments of the stage functions (like PDAL's stage options): the
+``[extract]`` section of a ``pipeline.toml`` is passed to
+:func:`scan2ifc.stairs.extract_stairs`, and so on. :func:`default_config`
+reads the defaults off the functions' signatures, so a setting has one name
+everywhere and ``scan2ifc config --print`` can never drift from the code.
+
+Example
+-------
+>>> from scan2ifc import run_pipeline                      # doctest: +SKIP
+>>> result = run_pipeline("samples/straight.laz", "stair.ifc")
+>>> result.stairs[0].flights[0].risers
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import inspect
+import logging
+import os
+import resource
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .errors import NoStairFound, ParameterError, ReadError
+from .types import PointCloud, StairModel, StairParameters
+
+log = logging.getLogger(__name__)
+
+#: section name -> (module, function, number of leading positional inputs that are data, not settings)
+STAGES: dict[str, tuple[str, str]] = {
+    "read": ("scan2ifc.io", "read"),
+    "level": ("scan2ifc.stairs", "level_cloud"),
+    "classify": ("scan2ifc.classify", "classify_cloud"),
+    "extract": ("scan2ifc.stairs", "extract_stairs"),
+    "fit": ("scan2ifc.stairs.fit", "fit_template"),
+    "check": ("scan2ifc.rules", "check_rules"),
+    "ifc": ("scan2ifc.ifc", "write_ifc"),
+}
+
+#: settings of the pipeline itself (not of one stage)
+PIPELINE_DEFAULTS: dict[str, Any] = {
+    "units": "auto",  # m, cm, mm, ft, in, or auto (millimetre/centimetre scans detected by extent)
+    "level": True,  # estimate the up direction and level the cloud before classifying
+    "seed": 0,
+    "model": "",  # classifier model file; empty = the shipped default
+}
+
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
+
+# settings the pipeline passes itself (data, or chosen per run) and that the config must not set
+_RESERVED = {
+    "read": {"path"},
+    "level": {"cloud", "labels"},
+    "classify": {"cloud", "model"},
+    "extract": {"cloud", "labels"},
+    "fit": {"params", "template"},
+    "check": {"stair"},
+    "ifc": {"models", "path", "checks", "guid_seed"},
+}
+
+
+def _stage(section: str):
+    module, name = STAGES[section]
+    return getattr(importlib.import_module(module), name)
+
+
+def stage_defaults(section: str) -> dict[str, Any]:
+    """The keyword settings of one stage and their defaults, read from its signature."""
+    func = _stage(section)
+    out = {}
+    for p in inspect.signature(func).parameters.values():
+        if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) or p.default is p.empty:
+            continue
+        if p.name in _RESERVED.get(section, ()):
+            continue
+        out[p.name] = p.default
+    return out
+
+
+def default_config() -> dict[str, dict[str, Any]]:
+    """The full default configuration: ``{"pipeline": {...}, "<stage>": {...}, ...}``."""
+    cfg = {"pipeline": dict(PIPELINE_DEFAULTS)}
+    for section in STAGES:
+        cfg[section] = stage_defaults(section)
+    return cfg
+
+
+def load_config(path: str | os.PathLike | None = None, overrides: Mapping[str, Mapping] | None = None) -> dict:
+    """Defaults, updated by a ``pipeline.toml`` and then by ``overrides``; unknown keys are errors."""
+    cfg = default_config()
+    layers = []
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise ReadError(f"{path}: no such configuration file")
+        if sys.version_info >= (3, 11):
+            import tomllib
+        else:  # pragma: no cover
+            import tomli as tomllib
+        try:
+            layers.append((str(path), tomllib.loads(path.read_text(encoding="utf-8"))))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ReadError(f"{path}: not a valid TOML file ({exc})") from None
+    if overrides:
+        layers.append(("overrides", overrides))
+    for origin, layer in layers:
+        for section, values in layer.items():
+            if section not in cfg:
+                raise ParameterError(
+                    f"{origin}: unknown section [{section}]; known sections: {', '.join(cfg)}"
+                )
+            if not isinstance(values, Mapping):
+                raise ParameterError(f"{origin}: [{section}] must be a table of settings")
+            for key, value in values.items():
+                if key not in cfg[section]:
+                    raise ParameterError(
+                        f"{origin}: unknown setting {key!r} in [{section}]; known: {', '.join(cfg[section]) or '(none)'}"
+                    )
+                default = cfg[section][key]
+                if isinstance(default, tuple) and isinstance(value, list):
+                    value = tuple(value)
+                cfg[section][key] = value
+    return cfg
+
+
+def _toml_value(v) -> str | None:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        items = [_toml_value(x) for x in v]
+        if any(i is None for i in items):
+            return None
+        return "[" + ", ".join(items) + "]"
+    return None
+
+
+def config_to_toml(cfg: Mapping[str, Mapping[str, Any]]) -> str:
+    """Render a configuration as TOML; settings without a TOML form (None) are shown commented out."""
+    lines = ["# scan2ifc pipeline configuration: each section holds the keyword arguments of one stage", ""]
+    for section, values in cfg.items():
+        module, name = STAGES.get(section, ("scan2ifc.pipeline", "run_pipeline"))
+        lines.append(f"[{section}]  # {module}.{name}" if section in STAGES else f"[{section}]")
+        for key, value in values.items():
+            text = _toml_value(value)
+            lines.append(f"{key} = {text}" if text is not None else f"# {key} = (not set)")
+        lines.append("")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- units
+def convert_units(cloud: PointCloud, units: str = "auto") -> tuple[PointCloud, float]:
+    """Scale a cloud to metres; return it with the factor applied.
+
+    ``auto`` trusts metres unless the extent is implausible for a building
+    interior scan: over 1000 units across means millimetres (or centimetres
+    when the millimetre reading would be under 5 m). Feet cannot be told from
+    the extent alone: pass ``units="ft"``; the pipeline warns afterwards when the
+    measured risers look like feet.
+    """
+    if units not in UNIT_SCALE and units != "auto":
+        raise ParameterError(
+            f"The 'units' parameter of convert_units must be one of auto, {', '.join(UNIT_SCALE)}. Got {units!r} instead."
+        )
+    if units == "auto":
+        extent = float(np.max(np.ptp(cloud.xyz, axis=0))) if len(cloud) else 0.0
+        if extent > 1000.0:
+            units = "mm" if extent / 1000.0 >= 5.0 else "cm"
+            log.warning(
+                "%s: the scan is %.0f units across, implausible in metres for a building interior; "
+                "reading it as %s (use --units to override)", cloud.source or "scan", extent, units,
+            )
+        else:
+            units = "m"
+    scale = UNIT_SCALE[units]
+    if scale == 1.0:
+        return cloud, 1.0
+    return PointCloud(cloud.xyz * scale, cloud.attributes, np.round(cloud.offset * scale), cloud.source), scale
+
+
+# --------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class PipelineResult:
+    """What :func:`run_pipeline` found and wrote."""
+
+    source: str
+    point_count: int
+    stairs: tuple[StairParameters, ...]
+    models: tuple[StairModel, ...]
+    checks: tuple[tuple[Any, ...], ...]
+    timings: Mapping[str, float]
+    peak_memory_mb: float
+    outputs: Mapping[str, str] = field(default_factory=dict)
+    rotation: Any = None
+
+
+def _peak_rss_mb() -> float:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1024.0 if sys.platform != "darwin" else peak / 1024.0 / 1024.0
+
+
+def scan_fingerprint(cloud: PointCloud) -> str:
+    """A content hash of the scan's coordinates: the seed of the IFC's GlobalIds."""
+    h = hashlib.blake2b(digest_size=16)
+    xyz = np.ascontiguousarray(cloud.xyz)
+    step = 1 << 20
+    for i in range(0, len(xyz), step):
+        h.update(xyz[i : i + step].tobytes())
+    return h.hexdigest()
+
+
+def _check_kwargs(cfg, codes):
+    kw = dict(cfg["check"])
+    if codes:
+        kw["codes"] = tuple(codes)
+    return kw
+
+
+def run_pipeline(
+    scan: str | os.PathLike | PointCloud,
+    output: str | os.PathLike | None = None,
+    *,
+    config: str | os.PathLike | Mapping | None = None,
+    model: str | os.PathLike | None = None,
+    template: str | None = None,
+    codes: Sequence[str] | None = None,
+    units: str | None = None,
+    seed: int | None = None,
+    xlsx: str | os.PathLike | None = None,
+    dyn: str | os.PathLike | None = None,
+    json_path: str | os.PathLike | None = None,
+    report: str | os.PathLike | None = None,
+    read_options: Mapping[str, Any] | None = None,
+) -> PipelineResult:
+    """Scan to IFC: read, level, classify, extract, fit, check, write.
+
+    Parameters
+    ----------
+    scan : path of a point cloud in any supported format, or a PointCloud
+    output : path of the IFC to write (None: write nothing, just return)
+    config : path of a pipeline.toml, or a mapping of sections (see :func:`load_config`)
+    model : classifier model file (default: the one shipped in the package)
+    template : force a stair template by name or file
+    codes : stair-code rule sets to check (default: the [check] section)
+    units : unit of the scan's coordinates (default: the [pipeline] section, ``auto``)
+    seed : seed for everything random
+    xlsx, dyn, json_path, report : optional exports
+
+    Raises
+    ------
+    NoStairFound
+        when no staircase is found; nothing is written then.
+    """
+    cfg = load_config(config, None) if not isinstance(config, Mapping) else load_config(None, config)
+    pipe = cfg["pipeline"]
+    if units is not None:
+        pipe["units"] = units
+    if seed is not None:
+        pipe["seed"] = seed
+    if model is not None:
+        pipe["model"] = str(model)
+    np.random.seed(int(pipe["seed"]) & 0xFFFFFFFF)  # only for third-party code that draws from the global state
+    timings: dict[str, float] = {}
+    from .progress import timed
+
+    with timed("read", timings):
+        if isinstance(scan, PointCloud):
+            cloud = scan
+        else:
+            cloud = _stage("read")(scan, **{**cfg["read"], **dict(read_options or {})})
+    source = cloud.source or str(scan)
+    with timed("units", timings):
+        cloud, scale = convert_units(cloud, pipe["units"])
+
+    rotation = None
+    if pipe["level"]:
+        with timed("level", timings):
+            cloud, rotation = _stage("level")(cloud, **cfg["level"])
+
+    with timed("classify", timings):
+        from .classify import load_default_model, load_model
+
+        clf = load_model(pipe["model"]) if pipe["model"] else load_default_model()
+        classification = _stage("classify")(cloud, clf, **cfg["classify"])
+    labels = classification.labels
+
+    with timed("extract", timings):
+        stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
+    if not stairs:
+        raise NoStairFound(f"{source}: no staircase found in {len(cloud):,} points")
+
+    fit = _stage("fit")
+    with timed("fit", timings):
+        models = tuple(fit(p, template, **cfg["fit"]) for p in stairs)
+
+    check = _stage("check")
+    with timed("check", timings):
+        checks = tuple(tuple(check(m, **_check_kwargs(cfg, codes))) for m in models)
+    _warn_implausible(stairs, source)
+
+    outputs: dict[str, str] = {}
+    with timed("write", timings):
+        if output is not None:
+            from .rules import results_to_rows
+
+            check_rows = [results_to_rows(c) for c in checks]
+            _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
+            outputs["ifc"] = str(output)
+        if json_path is not None:
+            _write_json(json_path, stairs, models, checks, source)
+            outputs["json"] = str(json_path)
+        if xlsx is not None:
+            from .export import export_excel
+
+            export_excel(models, xlsx, checks=checks)
+            outputs["xlsx"] = str(xlsx)
+        if dyn is not None:
+            from .export import export_dynamo
+
+            export_dynamo(dyn, xlsx or Path(dyn).with_suffix(".xlsx"))
+            outputs["dyn"] = str(dyn)
+    result = PipelineResult(
+        source=source,
+        point_count=len(cloud),
+        stairs=stairs,
+        models=models,
+        checks=checks,
+        timings=timings,
+        peak_memory_mb=_peak_rss_mb(),
+        outputs=outputs,
+        rotation=rotation,
+    )
+    if report is not None:
+        from .report import render_report
+
+        t0 = time.perf_counter()
+        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name)
+        timings["report"] = time.perf_counter() - t0
+        outputs["report"] = str(report)
+    return result
+
+
+def _warn_implausible(stairs, source):
+    for p in stairs:
+        for f in p.flights:
+            rh = f.riser_height.value
+            if rh > 0.3 or rh < 0.05:
+                log.warning(
+                    "%s: measured riser height %.3f is implausible in metres; is the scan in another unit? (use --units)",
+                    source, rh,
+                )
+                return
+
+
+def _write_json(path, stairs, models, checks, source):
+    import json
+
+    from .atomic import write_text
+    from .rules import results_to_json
+    from .types import SCHEMA_VERSION, to_dict
+
+    doc = {
+        "schema_version": SCHEMA_VERSION,
+        "source": source,
+        "stairs": [to_dict(s) for s in stairs],
+        "models": [to_dict(m) for m in models],
+        "checks": [json.loads(results_to_json(c)) if isinstance(results_to_json(c), str) else results_to_json(c) for c in checks],
+    }
+    write_text(path, json.dumps(doc, indent=2))
+
+
+def summary_lines(result: PipelineResult) -> list[str]:
+    """The closing summary, one staircase a block, in the field's words."""
+    lines = [f"{result.source}: {result.point_count:,} points, {len(result.stairs)} staircase(s)"]
+    for i, (m, p, checks) in enumerate(zip(result.models, result.stairs, result.checks), 1):
+        lines.append(f"  stair {i}: {m.stair_type} ({m.turn}), template {m.template}, {len(m.flights)} flight(s), {len(m.landings)} landing(s)")
+        for j, f in enumerate(p.flights):
+            lines.append(
+                f"    flight {chr(97 + j)}: {f.risers} risers x {1000 * f.riser_height.value:.1f} mm, "
+                f"going {1000 * f.going.value:.1f} mm, width {1000 * f.width.value:.0f} mm"
+            )
+        counts: dict[str, int] = {}
+        for r in checks:
+            status = getattr(r, "status", None) or r.get("status")
+            counts[status] = counts.get(status, 0) + 1
+        lines.append("    checks: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+    t = ", ".join(f"{k} {v:.1f}s" for k, v in result.timings.items())
+    lines.append(f"  time: {t}; peak memory {result.peak_memory_mb:.0f} MB")
+    return lines

@@ -1,0 +1,12 @@
+"""Staircases: levelling, instances, measured parameters (and, beside them,
+the parametric templates and their fit).
+
+>>> from scan2ifc.stairs import level_cloud, find_stair_instances, extract_stairs
+>>> cloud, R = level_cloud(cloud)                       # doctest: +SKIP
+>>> stairs = extract_stairs(cloud, cloud.labels)        # doctest: +SKIP
+>>> stairs[0].flights[0].riser_heights                  # doctest: +SKIP
+"""
+
+from .extract import classify_stair, extract_stair, extract_stairs  # noqa: F401
+from .instances import find_stair_instances, k_distance_eps  # noqa: F401
+from .level import estimate_up, level_cloud  # noqa: F401

@@ -1,0 +1,987 @@
+"""Stair parameter extraction: from the points of one staircase to measured
+flights and landings (thesis sections 3.3.1 and 4.2-4.4, done step by step).
+
+Method ``"planes"`` (ours):
+
+1. thin the points to a voxel grid and estimate normals;
+2. find the horizontal planar patches (z-histogram peaks of the points with
+   near-vertical normals, split into plan-connected components, each with a
+   robust plane fit): treads, landings, and the floors around the stair;
+3. chain the patches into the stair: the longest path through the patches
+   ordered by elevation where each step up is a plausible rise, touches the
+   patch below in plan and does not stand over it (clutter, stacked shelves and
+   stringer tops fall out of the chain);
+4. cut the chain into flights at the landings and floors; per flight, the run
+   direction from the riser faces (or the treads), every riser's plan position
+   from its vertical face (or the tread edges), every riser height from the
+   plane elevations, missing (occluded) treads inferred where an elevation gap
+   is an integer multiple of the riser height, the width from the tread
+   outlines (robust edges, not extremes);
+5. landings, storey elevations, turn, IFC stair type, handrail height.
+
+Method ``"thesis"``: the thesis's own algorithm (see :mod:`.thesis`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..constants import Label
+from ..errors import ExtractionError, check_param
+from ..progress import progress
+from ..types import Flight, Landing, Measured, PointCloud, StairParameters
+from .geometry import (
+    _CELL_SPAN,
+    Patch,
+    _keys_ij,
+    cell_keys,
+    estimate_normals,
+    horizontal_patches,
+    plan_gap,
+    plan_overlap,
+    robust_centre,
+    robust_extent,
+    spread_uncertainty,
+    voxel_thin,
+)
+
+log = logging.getLogger(__name__)
+
+METHODS = ("planes", "thesis")
+
+
+# --------------------------------------------------------------------------- settings
+def _settings(**kw) -> dict:
+    return kw
+
+
+_DEFAULTS = dict(
+    voxel=0.01,
+    k_normals=12,
+    horizontal_angle=0.26,
+    level_bin=0.004,
+    level_band=0.012,
+    cell=0.03,
+    min_patch_points=8,
+    min_riser=0.05,
+    max_riser=0.25,
+    max_going=0.5,
+    max_missing=6,
+    landing_min_depth=0.6,
+    adjacency=0.12,
+    skip_slope=2.0,
+    max_overlap=0.35,
+    floor_buffer=0.8,
+    riser_min_points=12,
+    thesis_cell=0.05,
+    thesis_group_gap=0.05,
+)
+
+
+# --------------------------------------------------------------------------- public API
+def extract_stair(
+    cloud: PointCloud,
+    labels: np.ndarray | None,
+    index: np.ndarray | None = None,
+    *,
+    method: str = "planes",
+    voxel: float = 0.01,
+    k_normals: int = 12,
+    horizontal_angle: float = 0.26,
+    level_bin: float = 0.004,
+    level_band: float = 0.012,
+    cell: float = 0.03,
+    min_patch_points: int = 8,
+    min_riser: float = 0.05,
+    max_riser: float = 0.25,
+    max_going: float = 0.5,
+    max_missing: int = 6,
+    landing_min_depth: float = 0.6,
+    adjacency: float = 0.12,
+    skip_slope: float = 2.0,
+    max_overlap: float = 0.35,
+    floor_buffer: float = 0.8,
+    riser_min_points: int = 12,
+    thesis_cell: float = 0.05,
+    thesis_group_gap: float = 0.05,
+    name: str = "",
+) -> StairParameters:
+    """Measure one staircase.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        The whole (levelled) scan, world coordinates.
+    labels : (n,) class codes or None
+        With labels, the Floor points near the stair give the storey levels and
+        Railing points the handrail height. ``None``: every point of ``index``
+        is a candidate and the storey levels are the patches the chain starts
+        and ends on.
+    index : (m,) int array, optional
+        The points of this staircase (one entry of :func:`find_stair_instances`);
+        default all Stair and Railing points (or all points without labels).
+    method : "planes" or "thesis"
+    voxel : thinning before normals, metres.
+    k_normals : neighbours of the normal estimate.
+    horizontal_angle : radians; normals within it of vertical are on horizontal surfaces.
+    level_bin, level_band : elevation histogram bin and the half-band of a level (metres).
+    cell : plan grid of the patch components (metres).
+    min_patch_points : a patch needs at least this many (thinned) points.
+    min_riser, max_riser : plausible riser heights (metres).
+    max_going : plausible largest going (metres).
+    max_missing : at most this many consecutive treads may be missing (occluded).
+    landing_min_depth : a patch whose smaller extent reaches this (metres) is a landing, not a tread.
+    adjacency : consecutive patches must come this close in plan (metres)...
+    skip_slope : ...plus this times their rise beyond ``min_riser`` (a step over a missing tread).
+    max_overlap : a patch may stand over at most this fraction of the one below.
+    floor_buffer : Floor points within this plan distance of the stair are its storey context.
+    riser_min_points : a riser face needs this many points to place the riser; fewer falls back to tread edges.
+    thesis_cell, thesis_group_gap : grid cell and z-group gap of ``method="thesis"``.
+    name : stored in the result.
+
+    Returns
+    -------
+    StairParameters in world coordinates (see the flight convention in :mod:`scan2ifc.types`).
+
+    Raises
+    ------
+    ExtractionError
+        When no chain of treads is found or the points cannot be measured.
+    """
+    check_param(method in METHODS, "method", "extract_stair", '"planes" or "thesis"', method)
+    check_param(voxel >= 0, "voxel", "extract_stair", "a float in [0, inf)", voxel)
+    check_param(0 < min_riser < max_riser, "min_riser", "extract_stair", f"a float in (0, max_riser={max_riser})", min_riser)
+    settings = dict(
+        voxel=voxel, k_normals=k_normals, horizontal_angle=horizontal_angle, level_bin=level_bin,
+        level_band=level_band, cell=cell, min_patch_points=min_patch_points, min_riser=min_riser,
+        max_riser=max_riser, max_going=max_going, max_missing=max_missing,
+        landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
+        max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
+    )
+    if labels is None:
+        labels = cloud.labels
+    if index is None:
+        index = np.arange(len(cloud)) if labels is None else np.flatnonzero(
+            np.isin(np.asarray(labels), (int(Label.STAIR), int(Label.RAILING)))
+        )
+    index = np.asarray(index)
+    if index.dtype == bool:
+        index = np.flatnonzero(index)
+    if len(index) == 0:
+        raise ExtractionError(f"{cloud.source or 'cloud'}: no stair points to measure")
+    if method == "thesis":
+        from .thesis import extract_stair_thesis
+
+        return extract_stair_thesis(cloud, labels, index, cell=thesis_cell, group_gap=thesis_group_gap, name=name)
+    ctx = _Context(cloud, labels, index, settings)
+    stairs = ctx.extract(max_stairs=1)
+    if not stairs:
+        raise ExtractionError(f"{cloud.source or 'cloud'}: no chain of treads among the {len(index)} stair points")
+    out = stairs[0]
+    return out if not name else _renamed(out, name)
+
+
+def extract_stairs(
+    cloud: PointCloud,
+    labels: np.ndarray | None = None,
+    *,
+    method: str = "planes",
+    level: bool = True,
+    up_hint="z",
+    eps: float = 0.13,
+    min_points: int = 4,
+    auto_eps: bool = False,
+    min_cluster_points: int = 500,
+    max_unlabelled_stairs: int = 3,
+    voxel: float = 0.01,
+    k_normals: int = 12,
+    horizontal_angle: float = 0.26,
+    level_bin: float = 0.004,
+    level_band: float = 0.012,
+    cell: float = 0.03,
+    min_patch_points: int = 8,
+    min_riser: float = 0.05,
+    max_riser: float = 0.25,
+    max_going: float = 0.5,
+    max_missing: int = 6,
+    landing_min_depth: float = 0.6,
+    adjacency: float = 0.12,
+    skip_slope: float = 2.0,
+    max_overlap: float = 0.35,
+    floor_buffer: float = 0.8,
+    riser_min_points: int = 12,
+    thesis_cell: float = 0.05,
+    thesis_group_gap: float = 0.05,
+) -> list[StairParameters]:
+    """Every staircase of a scan, measured; ``[]`` when there is none.
+
+    With labels (the ``label`` attribute by default): the Stair and Railing
+    points are split into instances (:func:`find_stair_instances` with ``eps``,
+    ``min_points``, ``auto_eps``, ``min_cluster_points``) and each is measured
+    with :func:`extract_stair`; an instance that cannot be measured is logged and
+    skipped. Without labels (a raw RGB-D frame): the cloud is levelled
+    (``up_hint="auto"`` unless a vector is given: the floor is the big low plane)
+    and up to ``max_unlabelled_stairs`` tread chains are measured among all points.
+
+    The parameters are in the frame of the levelled cloud (identical to the
+    input's when it is level, see :func:`level_cloud`). The other keyword
+    arguments are those of :func:`extract_stair`.
+    """
+    from .instances import find_stair_instances
+    from .level import level_cloud
+
+    check_param(method in METHODS, "method", "extract_stairs", '"planes" or "thesis"', method)
+    if labels is None:
+        labels = cloud.labels
+    settings = dict(
+        voxel=voxel, k_normals=k_normals, horizontal_angle=horizontal_angle, level_bin=level_bin,
+        level_band=level_band, cell=cell, min_patch_points=min_patch_points, min_riser=min_riser,
+        max_riser=max_riser, max_going=max_going, max_missing=max_missing,
+        landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
+        max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
+    )
+    if labels is None:
+        if level:
+            cloud, _ = level_cloud(cloud, None, up_hint="auto" if up_hint == "z" else up_hint)
+        ctx = _Context(cloud, None, np.arange(len(cloud)), settings, strict=True)
+        stairs = ctx.extract(max_stairs=max_unlabelled_stairs)
+        if stairs:
+            # an RGB-D frame is levelled on its floor; the stair may stand a degree
+            # or two off it (sensor distortion, a sloped floor): measure the stair
+            # in its own frame, where its treads are level and its risers plumb
+            up = ctx.stair_up(ctx.paths[0])
+            if math.acos(min(1.0, abs(float(up[2])))) > 0.002:
+                from .level import rotation_between
+
+                rot = rotation_between(up, [0.0, 0.0, 1.0])
+                cloud = cloud.with_xyz((cloud.xyz - cloud.offset) @ rot.T + cloud.offset)
+                ctx = _Context(cloud, None, np.arange(len(cloud)), settings, strict=True)
+                stairs = ctx.extract(max_stairs=max_unlabelled_stairs)
+        if method == "thesis":
+            from .thesis import extract_stair_thesis
+
+            out = []
+            for i, idx in enumerate(ctx.chain_indices):
+                try:
+                    out.append(extract_stair_thesis(cloud, None, idx, cell=thesis_cell, group_gap=thesis_group_gap, name=f"stair {i + 1}"))
+                except ExtractionError as exc:
+                    log.warning("%s", exc)
+            return out
+        return [_renamed(s, f"stair {i + 1}") for i, s in enumerate(stairs)]
+    labels = np.asarray(labels)
+    if level:
+        cloud, _ = level_cloud(cloud, labels, up_hint=up_hint)
+    instances = find_stair_instances(
+        cloud, labels, eps=eps, min_points=min_points, auto_eps=auto_eps, min_cluster_points=min_cluster_points
+    )
+    out = []
+    for i, idx in enumerate(progress(instances, "extract stairs")):
+        try:
+            out.append(
+                extract_stair(cloud, labels, idx, method=method, thesis_cell=thesis_cell,
+                              thesis_group_gap=thesis_group_gap, name=f"stair {i + 1}", **settings)
+            )
+        except ExtractionError as exc:
+            log.warning("instance %d (%d points) skipped: %s", i + 1, len(idx), exc)
+    return out
+
+
+def _renamed(s: StairParameters, name: str) -> StairParameters:
+    import dataclasses
+
+    return dataclasses.replace(s, name=name)
+
+
+# --------------------------------------------------------------------------- the planes method
+class _Context:
+    """The working state of one extraction: thinned local points, normals, patches."""
+
+    def __init__(self, cloud: PointCloud, labels, index, settings, strict: bool = False):
+        self.cloud = cloud
+        self.s = settings
+        self.strict = strict  # unlabelled: also require a plausible, regular stair
+        self.source = cloud.source or "cloud"
+        xyz = cloud.xyz[index]
+        # local origin: the cloud's offset plus a whole-metre shift near the points,
+        # so that nothing below works with survey-sized numbers
+        self.origin = cloud.offset + np.round(np.median(xyz - cloud.offset, axis=0))
+        railing = np.zeros(len(index), dtype=bool)
+        floor_pts = np.zeros((0, 3))
+        if labels is not None:
+            lab = np.asarray(labels)
+            railing = lab[index] == int(Label.RAILING)
+        stair_local = xyz[~railing] - self.origin
+        self.railing = xyz[railing] - self.origin
+        if len(stair_local) < 10:
+            raise ExtractionError(f"{self.source}: only {len(stair_local)} stair points")
+        if labels is not None:
+            floor_idx = np.flatnonzero(lab == int(Label.FLOOR))
+            if len(floor_idx):
+                fl = cloud.xyz[floor_idx] - self.origin
+                zlo, zhi = stair_local[:, 2].min() - 0.6, stair_local[:, 2].max() + 0.6
+                fl = fl[(fl[:, 2] >= zlo) & (fl[:, 2] <= zhi)]
+                if len(fl):
+                    thin, _ = voxel_thin(stair_local, 0.05)
+                    d, _ = cKDTree(thin[:, :2]).query(fl[:, :2], k=1, distance_upper_bound=settings["floor_buffer"])
+                    floor_pts = fl[np.isfinite(d)]
+        stair_pts, inv_s = voxel_thin(stair_local, settings["voxel"])
+        floor_thin, inv_f = voxel_thin(floor_pts, settings["voxel"]) if len(floor_pts) else (floor_pts, np.zeros(0, np.int64))
+        self.pts = np.vstack([stair_pts, floor_thin])
+        # the raw points behind each thinned point: extents come from them, because
+        # voxel centroids sit up to half a voxel inside a surface's true edge
+        self.raw = np.vstack([stair_local, floor_pts])
+        inverse = np.r_[inv_s, inv_f + len(stair_pts)]
+        self.raw_is_floor = np.r_[np.zeros(len(stair_local), bool), np.ones(len(floor_pts), bool)]
+        self._raw_cells = cell_keys(self.raw[:, :2], settings["cell"])
+        self._raw_order = np.argsort(inverse, kind="stable")
+        self._raw_starts = np.searchsorted(inverse[self._raw_order], np.arange(len(self.pts) + 1))
+        self.is_floor = np.r_[np.zeros(len(stair_pts), bool), np.ones(len(floor_thin), bool)]
+        self.normals, _ = estimate_normals(self.pts, k=settings["k_normals"])
+        self.vertical = np.abs(self.normals[:, 2]) < 0.35
+        self.patches = horizontal_patches(
+            self.pts,
+            self.normals,
+            floor_mask=self.is_floor if labels is not None else None,
+            horizontal_angle=settings["horizontal_angle"],
+            level_bin=settings["level_bin"],
+            level_band=settings["level_band"],
+            cell=settings["cell"],
+            min_patch_points=settings["min_patch_points"],
+        )
+        self.patches = self._drop_undersides(self.patches)
+        self.point_count = len(index)
+        self.chain_indices: list[np.ndarray] = []
+        self.paths: list[list[int]] = []
+        log.debug("%d horizontal patches", len(self.patches))
+
+    def _drop_undersides(self, patches: list[Patch]) -> list[Patch]:
+        """Remove the downward faces the scanner saw from below (landing soffits,
+        nosing bars, tread plates): a horizontal patch with another patch a few
+        centimetres above it over most of its plan is the bottom of a slab."""
+        out = []
+        for p in patches:
+            under = False
+            if not p.floor:
+                for q in patches:
+                    if q is p or q.floor:
+                        continue
+                    dz = q.elevation - p.elevation
+                    if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
+                        under = True
+                        break
+            if not under:
+                out.append(p)
+        return out
+
+    def edge_xy(self, p: Patch) -> np.ndarray:
+        """Plan coordinates of every raw point at a patch's elevation over its
+        cells and their neighbours, whatever its normal: the normals of the
+        last centimetre or two before a nosing lean towards the riser, so the
+        patch itself stops short of the edge."""
+        cell = self.s["cell"]
+        ij = _keys_ij(p.cells)
+        ring = np.concatenate([(ij + [di, dj]) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
+        keys = np.unique(ring[:, 0] * _CELL_SPAN + ring[:, 1])
+        band = max(3.0 * p.sigma, 0.006)
+        m = (np.abs(self.raw[:, 2] - p.elevation) < band) & (self.raw_is_floor == p.floor)
+        m &= np.isin(self._raw_cells, keys)
+        del cell
+        return self.raw[m, :2]
+
+    def raw_xy(self, thin_index: np.ndarray) -> np.ndarray:
+        """Plan coordinates of the raw points behind thinned points ``thin_index``."""
+        lo = self._raw_starts[thin_index]
+        counts = self._raw_starts[thin_index + 1] - lo
+        total = int(counts.sum())
+        shift = np.repeat(lo - np.r_[0, np.cumsum(counts)[:-1]], counts)
+        return self.raw[self._raw_order[shift + np.arange(total)], :2]
+
+    # ---------------------------------------------------------------- chain
+    def _kind(self, p: Patch) -> str:
+        if p.floor:
+            return "floor"
+        return "landing" if p.minor >= self.s["landing_min_depth"] else "tread"
+
+    def _chain(self, active: list[int]) -> list[int]:
+        """Longest path (by node weight) through the patches, upward in elevation."""
+        s = self.s
+        P = self.patches
+        tread_areas = [P[i].area for i in active if self._kind(P[i]) == "tread"]
+        ref_area = 0.5 * float(np.median(tread_areas)) if tread_areas else 1.0
+        weight = {i: (1.0 if self._kind(P[i]) != "tread" else min(1.0, P[i].area / ref_area)) for i in active}
+        max_dz = s["max_riser"] * (s["max_missing"] + 1)
+        order = sorted(active, key=lambda i: P[i].elevation)
+        best = {i: weight[i] for i in order}
+        prev: dict[int, int | None] = {i: None for i in order}
+        bbox = {i: _bbox(P[i], s["cell"]) for i in order}
+        for bi, b in enumerate(order):
+            zb = P[b].elevation
+            for a in order[:bi]:
+                dz = zb - P[a].elevation
+                if dz < s["min_riser"] or dz > max_dz:
+                    continue
+                if P[a].floor and P[b].floor:
+                    continue
+                gap_max = s["adjacency"] + s["skip_slope"] * max(0.0, dz - s["min_riser"])
+                if _bbox_gap(bbox[a], bbox[b]) > gap_max:
+                    continue
+                if plan_gap(P[a], P[b], s["cell"]) > gap_max:
+                    continue
+                if plan_overlap(P[b], P[a]) > s["max_overlap"] or plan_overlap(P[a], P[b]) > s["max_overlap"]:
+                    continue
+                # prefer real steps to skips over missing treads
+                score = best[a] + weight[b] - 0.05 * max(0, round(dz / s["max_riser"]))
+                if score > best[b]:
+                    best[b], prev[b] = score, a
+        if not order:
+            return []
+        end = max(order, key=lambda i: best[i])
+        path = [end]
+        while prev[path[-1]] is not None:
+            path.append(prev[path[-1]])
+        return path[::-1]
+
+    def extract(self, max_stairs: int = 1) -> list[StairParameters]:
+        active = list(range(len(self.patches)))
+        out = []
+        for _ in range(max_stairs):
+            path = self._chain(active)
+            kinds = [self._kind(self.patches[i]) for i in path]
+            if kinds.count("tread") < (2 if self.strict else 1):
+                break
+            try:
+                stair = self._measure(path)
+            except ExtractionError as exc:
+                log.info("chain of %d patches not measurable: %s", len(path), exc)
+                stair = None
+            if stair is not None and (not self.strict or _plausible(stair, self.s)):
+                out.append(stair)
+                self.chain_indices.append(self._chain_points(path))
+                self.paths.append(path)
+            # treads are used once; floors and landings may serve another chain
+            used = {i for i, k in zip(path, kinds) if k == "tread"}
+            active = [i for i in active if i not in used]
+        return out
+
+    def stair_up(self, path) -> np.ndarray:
+        """The stair's own up direction: along its tread normals and square to its
+        riser faces (top eigenvector of ``T/|T| - R/|R|`` of the normal scatters)."""
+        P = self.patches
+        tread = np.concatenate([P[i].index for i in path if not P[i].floor])
+        nt = self.normals[tread]
+        box_lo = self.pts[tread].min(axis=0) - 0.05
+        box_hi = self.pts[tread].max(axis=0) + 0.05
+        inside = np.all((self.pts >= box_lo) & (self.pts <= box_hi), axis=1)
+        nr = self.normals[inside & self.vertical & ~self.is_floor]
+        M = nt.T @ nt / len(nt)
+        if len(nr) >= 50:
+            M = M - nr.T @ nr / len(nr)
+        w, v = np.linalg.eigh(M)
+        up = v[:, 2]
+        return up if up[2] >= 0 else -up
+
+    def _chain_points(self, path) -> np.ndarray:
+        """Indices into the cloud of the points near the chain (for the thesis baseline without labels)."""
+        pts = np.vstack([self.pts[self.patches[i].index] for i in path if not self.patches[i].floor])
+        lo, hi = pts.min(axis=0) - [0.05, 0.05, 0.3], pts.max(axis=0) + [0.05, 0.05, 0.05]
+        local = self.cloud.xyz - self.origin
+        return np.flatnonzero(np.all((local >= lo) & (local <= hi), axis=1))
+
+    # ---------------------------------------------------------------- measure
+    def _measure(self, path: list[int]) -> StairParameters:
+        P = self.patches
+        kinds = [self._kind(P[i]) for i in path]
+        # split the chain into flights: (start patch | None, [tread patches], arrival patch | None)
+        flights_nodes = []
+        areas = [P[i].area for i, k in zip(path, kinds) if k == "tread"]
+        # the chain's first patch is the surface the stair starts from unless it
+        # is just another tread (no floor seen below the stair): a floor split
+        # into pieces by the stair's shadow is still bigger than a tread
+        first_is_start = kinds[0] != "tread" or self.strict or P[path[0]].area > 2.5 * float(np.median(areas))
+        start = path[0] if first_is_start else None
+        treads: list[int] = []
+        for i, k in zip(path[1:] if start is not None else path, kinds[1:] if start is not None else kinds):
+            if k == "tread":
+                treads.append(i)
+            else:
+                flights_nodes.append((start, treads, i))
+                start, treads = i, []
+        if treads:
+            # the chain ends on a tread-sized patch: nothing above it was seen, so it is the arrival
+            arrival = treads.pop()
+            flights_nodes.append((start, treads, arrival))
+        # a flight must have a tread to give it a direction; one made only of a
+        # riser between two landings is folded into its neighbour's storey levels
+        flights_nodes = [f for f in flights_nodes if f[1] or f[0] is None]
+        if not flights_nodes or not any(f[1] for f in flights_nodes):
+            raise ExtractionError(f"{self.source}: no tread between the storey levels")
+        h_ref = self._reference_riser(flights_nodes)
+        flights, frames = [], []
+        prev_dir = None
+        for fn in flights_nodes:
+            flight, frame = self._measure_flight(*fn, h_ref=h_ref, prev_dir=prev_dir)
+            flights.append(flight)
+            frames.append(frame)
+            prev_dir = np.array(flight.direction)
+        landings = []
+        for fi in range(len(flights_nodes) - 1):
+            node = flights_nodes[fi][2]
+            landings.append(self._landing(P[node], frames[fi], fi, fi + 1))
+        bottom = frames[0]["start_level"]
+        top = frames[-1]["end_level"]
+        stair_type, turn = classify_stair(flights, landings)
+        return StairParameters(
+            flights=tuple(flights),
+            landings=tuple(landings),
+            bottom_elevation=bottom,
+            top_elevation=top,
+            stair_type=stair_type,
+            turn=turn,
+            handrail_height=self._handrail(flights, frames),
+            point_count=int(self.point_count),
+            method="planes",
+        )
+
+    def _local_level(self, node, d, n, t_mid, width, s_lo, s_hi, s_edge):
+        """Elevation of a start/arrival surface right at the flight (inside its
+        width, within ``[s_lo, s_hi]`` along the run): a floor's elevation at
+        its centroid metres away is not the floor the first riser stands on."""
+        if node is None:
+            return None
+        p = self.patches[node]
+        xy = self.pts[:, :2]
+        sv, tv = xy @ d, xy @ n
+        horiz = np.abs(self.normals[:, 2]) >= math.cos(self.s["horizontal_angle"])
+        m = horiz & (np.abs(self.pts[:, 2] - p.elevation) < 0.04) & (np.abs(tv - t_mid) < 0.45 * width) & (sv > s_lo) & (sv < s_hi)
+        if m.sum() < 20:
+            return Measured(p.elevation, p.sigma / math.sqrt(p.support), p.support, p.sigma)
+        # a line z(s) fitted along the run and read at the riser (s_edge): a
+        # surface not quite parallel to the treads is measured where the riser stands
+        sv, zv = sv[m] - s_edge, self.pts[m, 2]
+        keep = np.ones(len(zv), bool)
+        for _ in range(3):
+            A = np.column_stack([np.ones(keep.sum()), sv[keep]])
+            coef, *_ = np.linalg.lstsq(A, zv[keep], rcond=None)
+            res = zv - (coef[0] + coef[1] * sv)
+            sig = max(1.4826 * float(np.median(np.abs(res[keep]))), 1e-4)
+            keep = np.abs(res) <= 3 * sig
+        if abs(coef[1]) > 0.1:  # not a walking surface's slope: keep the plain mean
+            c, sig, sup = robust_centre(zv)
+            return Measured(c, max(sig, 1e-4) / math.sqrt(sup), sup, sig)
+        sup = int(keep.sum())
+        sig = float(np.std(res[keep]))
+        return Measured(float(coef[0]), max(sig, 1e-4) / math.sqrt(sup) * 2.0, sup, sig)
+
+    def _reference_riser(self, flights_nodes) -> float:
+        """The riser height of the stair: median of the single-step elevation gaps."""
+        P = self.patches
+        gaps = []
+        for start, treads, arrival in flights_nodes:
+            z = [P[i].elevation for i in ([start] if start is not None else []) + treads + [arrival]]
+            gaps.extend(np.diff(z))
+        gaps = np.asarray([g for g in gaps if g > 0])
+        if len(gaps) == 0:
+            raise ExtractionError(f"{self.source}: no rise between the patches")
+        small = gaps[gaps <= 1.5 * gaps.min()]
+        h = float(np.median(small))
+        # refine with every gap divided by its whole number of risers
+        m = np.maximum(1, np.round(gaps / h))
+        return float(gaps.sum() / m.sum())
+
+    def _measure_flight(self, start, treads, arrival, *, h_ref, prev_dir):
+        s = self.s
+        P = self.patches
+        pts = self.pts
+        levels_obs = ([P[start].elevation] if start is not None else []) + [P[i].elevation for i in treads] + [P[arrival].elevation]
+        gaps = np.diff(levels_obs)
+        m = np.maximum(1, np.round(gaps / h_ref)).astype(int)
+        if np.any(m > s["max_missing"] + 1):
+            raise ExtractionError(f"{self.source}: an elevation gap of {gaps.max():.3f} m is more than {s['max_missing']} missing treads")
+        # every level bottom to top, with the missing (occluded) treads inferred
+        levels: list[float] = []
+        tread_patch: list[int | None] = []  # for tread levels 1..r-1 (index 0 is the start)
+        nodes = ([start] if start is not None else []) + list(treads) + [arrival]
+        if start is None:
+            levels.append(levels_obs[0] - h_ref)
+            tread_patch.append(None)
+        for j, node in enumerate(nodes[:-1]):
+            levels.append(levels_obs[j])
+            tread_patch.append(node if (j > 0 or start is None) else None)
+            for k in range(1, m[j]):
+                levels.append(levels_obs[j] + gaps[j] * k / m[j])
+                tread_patch.append(None)
+        levels.append(levels_obs[-1])
+        if start is None:
+            # the first observed level is tread 1
+            tread_patch[1] = nodes[0]
+        heights = np.diff(levels)
+        risers = len(heights)
+        tread_ids = [tp for tp in tread_patch[1:] if tp is not None]
+        tread_pts = [pts[P[i].index, :2] for i in tread_ids]
+
+        # ---- run direction: the shortest axis of the treads pooled about their own centres
+        d = _pooled_minor_axis(tread_pts)
+        cents = np.array([P[i].centroid for i in tread_ids])
+        if d is None:
+            if len(cents) >= 2:
+                d = _unit(cents[-1] - cents[0])
+            elif prev_dir is not None:
+                d = prev_dir
+            else:
+                d = _unit(P[arrival].centroid - cents[0])
+        if len(cents) >= 2:
+            sign = np.dot(cents[-1] - cents[0], d)
+        else:
+            sign = np.dot(P[arrival].centroid - cents[0], d) if self._kind(P[arrival]) != "floor" else np.dot(cents[0] - P[start].centroid, d) if start is not None else 1.0
+        d = d if sign >= 0 else -d
+
+        def frame(d):
+            n = np.array([-d[1], d[0]])
+            return d, n
+
+        raw_tread = {i: self.edge_xy(P[i]) for i in tread_ids}
+        riser_pos = None
+        for _ in range(3):
+            d, n = frame(d)
+            # tread edges along the run and across it
+            fronts, backs, lefts, rights = [], [], [], []
+            for tp in tread_patch[1:]:
+                if tp is None:
+                    fronts.append(np.nan), backs.append(np.nan), lefts.append(np.nan), rights.append(np.nan)
+                    continue
+                xy = raw_tread[tp]
+                a, b = robust_extent(xy @ d)
+                l, r = robust_extent(xy @ n)
+                fronts.append(a), backs.append(b), lefts.append(l), rights.append(r)
+            fronts, backs = np.array(fronts), np.array(backs)
+            widths = np.array(rights) - np.array(lefts)
+            ok = np.isfinite(widths)
+            # the treads of a flight share their side edges: pool them, the
+            # quantiles of thousands of points are far steadier than of hundreds
+            pooled_t = np.concatenate([raw_tread[i] @ n for i in tread_ids])
+            # a handful of points from the extremes: railings and balusters shade
+            # the outer centimetres of the treads, so the density there is low
+            # and quantile edges that assume even cover would cut it off
+            q = float(np.clip(4.0 / len(pooled_t), 0.0005, 0.02))
+            t_lo, t_hi = robust_extent(pooled_t, q)
+            width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
+            width_sigma = width_v * math.sqrt(2 * q / len(pooled_t))
+            # predicted riser positions from the tread edges (riser i below tread i+1, behind tread i)
+            pred = np.full(risers, np.nan)
+            for i in range(risers):
+                cand = []
+                if i + 1 <= risers - 1 and np.isfinite(fronts[i]):
+                    cand.append(fronts[i])  # tread i+1 is fronts[i]
+                if i >= 1 and np.isfinite(backs[i - 1]):
+                    cand.append(backs[i - 1])
+                if cand:
+                    pred[i] = float(np.mean(cand))
+            pred = _fill_linear(pred)
+            g_pred = float(np.nanmedian(np.diff(pred))) if risers >= 2 else 0.28
+            g_pred = g_pred if np.isfinite(g_pred) and g_pred > 0.05 else 0.28
+            # riser faces: vertical points facing along the run, in the riser's
+            # elevation band, inside the flight's width, near the predicted position
+            xy = pts[:, :2]
+            sv, tv, zv = xy @ d, xy @ n, pts[:, 2]
+            facing = self.vertical & (np.abs(self.normals[:, :2] @ d) > 0.8) & ~self.is_floor
+            lateral = np.abs(tv - t_mid) < 0.42 * width_v
+            riser_pos = pred.copy()
+            riser_sigma = np.full(risers, 0.004)
+            riser_support = np.zeros(risers, int)
+            groups: dict[int, np.ndarray] = {}
+
+            def search(i, centre):
+                lo, hi = levels[i], levels[i + 1]
+                band = (zv > lo + 0.2 * (hi - lo)) & (zv < hi - 0.2 * (hi - lo))
+                sel = np.flatnonzero(facing & lateral & band & (np.abs(sv - centre) < 0.45 * g_pred))
+                if len(sel) < s["riser_min_points"]:
+                    return False
+                c, sig, sup = robust_centre(sv[sel])
+                riser_pos[i], riser_sigma[i], riser_support[i] = c, max(sig, 1e-3) / math.sqrt(sup), sup
+                groups[i] = xy[sel[np.abs(sv[sel] - c) <= 3 * max(sig, 1e-3)]]
+                return True
+
+            for i in range(risers):
+                search(i, pred[i])
+            found = riser_support > 0
+            if found.sum() >= 2 and not found.all():
+                # risers the tread edges placed badly (sparse treads): look again
+                # where the measured risers say they should be
+                idx = np.arange(risers)
+                line = np.polyfit(idx[found], riser_pos[found], 1)
+                for i in idx[~found]:
+                    if not search(i, np.polyval(line, i)):
+                        riser_pos[i] = np.nan
+                found = riser_support > 0
+                # still unseen: the nosing line of good tread edges, shifted by the
+                # nosing measured where both are seen; else the regular spacing
+                nosing = [
+                    riser_pos[i] - fronts[i]
+                    for i in idx[found]
+                    if i < risers - 1 and np.isfinite(fronts[i]) and P[tread_patch[i + 1]].support >= 40
+                ]
+                shift = float(np.median(nosing)) if nosing else 0.0
+                log.debug("nosing shifts %s fronts %s", np.round(nosing, 3).tolist(), np.round(fronts, 3).tolist())
+                line = np.polyfit(idx[found], riser_pos[found], 1)
+                for i in idx[~found]:
+                    # front edges (nosings) are what a scanner sees of a tread from
+                    # above or below; the back edge hides under the next nosing
+                    guess = np.polyval(line, i)
+                    edge = []
+                    if i < risers - 1 and tread_patch[i + 1] is not None and P[tread_patch[i + 1]].support >= 40:
+                        edge.append(fronts[i] + shift)
+                    elif i == risers - 1:
+                        axy = self.raw_xy(P[arrival].index)
+                        a_s, a_t = axy @ d, axy @ n
+                        near = (np.abs(a_t - t_mid) < 0.42 * width_v) & (a_s > guess - 0.45 * g_pred)
+                        if near.sum() >= 20:
+                            edge.append(robust_extent(a_s[near], float(np.clip(4.0 / near.sum(), 0.0005, 0.02)))[0] + shift)
+                    edge = [e for e in edge if abs(e - guess) < 0.45 * g_pred]
+                    riser_pos[i] = float(np.mean(edge)) if edge else float(guess)
+                    riser_sigma[i] = 0.01 if edge else 0.02
+            groups = list(groups.values())
+            d_new = _pooled_minor_axis(groups, min_ratio=20.0) if sum(len(g) for g in groups) >= 40 and len(groups) >= 2 else None
+            if d_new is None:
+                break
+            d_new = d_new if d_new @ d >= 0 else -d_new
+            if np.degrees(np.arccos(np.clip(d_new @ d, -1, 1))) > 15:
+                break
+            converged = np.arccos(np.clip(d_new @ d, -1, 1)) < 1e-5
+            d = d_new
+            if converged:
+                break
+        d, n = frame(d)
+        log.debug("riser positions %s (predicted %s, support %s)", np.round(riser_pos, 3).tolist(), np.round(pred, 3).tolist(), riser_support.tolist())
+        # the start and arrival surfaces measured where the flight meets them
+        g_first = riser_pos[1] - riser_pos[0] if risers >= 2 else 0.28
+        start_level = self._local_level(start, d, n, t_mid, width_v, riser_pos[0] - 0.5, riser_pos[0] - 0.03, riser_pos[0])
+        end_level = self._local_level(arrival, d, n, t_mid, width_v, riser_pos[-1] + 0.03, riser_pos[-1] + 0.5, riser_pos[-1])
+        if start_level is not None:
+            levels[0] = start_level.value
+        else:
+            h_spread = float(np.std(np.diff(levels[1:]))) if len(levels) > 2 else 0.005
+            start_level = Measured(levels[0], max(h_spread, 0.003), 0, 0.0)
+        levels[-1] = end_level.value
+        heights = np.diff(levels)
+        del g_first
+        goings = np.diff(riser_pos)
+        if risers >= 2 and (np.any(goings <= 0.02) or np.any(goings > 2 * s["max_going"])):
+            raise ExtractionError(f"{self.source}: goings {np.round(goings, 3).tolist()} m are not a flight")
+        # width: robust tread edges across the run, median over the treads
+        w_ok = widths[ok]
+        width = Measured(
+            width_v,
+            max(spread_uncertainty(w_ok, floor=width_sigma), width_sigma) if len(w_ok) >= 2 else max(width_sigma, 0.005),
+            int(len(w_ok)),
+            float(np.std(w_ok)) if len(w_ok) >= 2 else 0.0,
+        )
+        level_sigma = [P[i].sigma / math.sqrt(P[i].support) for i in nodes]
+        h_unc = spread_uncertainty(heights, floor=float(np.sqrt(2) * np.mean(level_sigma)))
+        riser_height = Measured(float(np.mean(heights)), h_unc, int(risers), float(np.std(heights)))
+        if len(goings):
+            going = Measured(
+                float(np.mean(goings)),
+                spread_uncertainty(goings, floor=float(np.sqrt(2) * np.mean(riser_sigma))),
+                int(len(goings)),
+                float(np.std(goings)),
+            )
+        else:
+            going = Measured(float("nan"), float("nan"), 0, 0.0)
+        start_xy = riser_pos[0] * d + t_mid * n
+        end_xy = riser_pos[-1] * d + t_mid * n
+        o = self.origin
+        winder = self._is_winder(tread_ids, d, n, t_mid, width_v)
+        flight = Flight(
+            risers=int(risers),
+            treads=int(risers - 1),
+            riser_heights=tuple(float(h) for h in heights),
+            goings=tuple(float(g) for g in goings),
+            riser_height=riser_height,
+            going=going,
+            width=width,
+            direction=(float(d[0]), float(d[1])),
+            start=(float(start_xy[0] + o[0]), float(start_xy[1] + o[1]), float(levels[0] + o[2])),
+            end=(float(end_xy[0] + o[0]), float(end_xy[1] + o[1]), float(levels[-1] + o[2])),
+            winder=winder,
+        )
+        o2 = self.origin[2]
+        frame_info = dict(
+            d=d, n=n, t_mid=t_mid, width=width_v, s0=riser_pos[0], s1=riser_pos[-1], levels=levels,
+            start_level=Measured(start_level.value + o2, start_level.uncertainty, start_level.support, start_level.residual),
+            end_level=Measured(end_level.value + o2, end_level.uncertainty, end_level.support, end_level.residual),
+        )
+        return flight, frame_info
+
+    def _is_winder(self, tread_ids, d, n, t_mid, width) -> bool:
+        """Winders: the tread's depth differs from one side of the flight to the other."""
+        P = self.patches
+        uneven = 0
+        for i in tread_ids:
+            xy = self.raw_xy(P[i].index)
+            s, t = xy @ d, xy @ n
+            left, right = t < t_mid - width / 4, t > t_mid + width / 4
+            if left.sum() < 20 or right.sum() < 20:
+                continue
+            dl = np.subtract(*robust_extent(s[left])[::-1])
+            dr = np.subtract(*robust_extent(s[right])[::-1])
+            if abs(dl - dr) > 0.25 * max(dl, dr):
+                uneven += 1
+        return uneven >= 2
+
+    def _landing(self, p: Patch, frame, below: int, above: int) -> Landing:
+        xy = self.raw_xy(p.index)
+        d, n = frame["d"], frame["n"]
+        s0, s1 = robust_extent(xy @ d)
+        t0, t1 = robust_extent(xy @ n)
+        corners = [s0 * d + t0 * n, s1 * d + t0 * n, s1 * d + t1 * n, s0 * d + t1 * n]  # CCW: (d, n) is right-handed
+        o = self.origin
+        outline = tuple((float(c[0] + o[0]), float(c[1] + o[1])) for c in corners)
+        return Landing(
+            elevation=Measured(p.elevation + o[2], p.sigma / math.sqrt(p.support), p.support, p.sigma),
+            outline=outline,
+            flight_below=below,
+            flight_above=above,
+        )
+
+    def _handrail(self, flights, frames) -> Measured | None:
+        """Height of the handrail's top above the pitch line (the line of the nosings)."""
+        if len(self.railing) < 20:
+            return None
+        values = []
+        for f, fr in zip(flights, frames):
+            if f.risers < 2 or fr["s1"] - fr["s0"] < 0.1:
+                continue
+            xy = self.railing[:, :2]
+            s, t, z = xy @ fr["d"], xy @ fr["n"], self.railing[:, 2]
+            sel = (s > fr["s0"]) & (s < fr["s1"]) & (np.abs(t - fr["t_mid"]) < fr["width"] / 2 + 0.3)
+            if sel.sum() < 20:
+                continue
+            lv = fr["levels"]
+            # nosing of tread 1 at (s0, level 1); top nosing at (s1, top level)
+            slope = (lv[-1] - lv[1]) / (fr["s1"] - fr["s0"])
+            h = z[sel] - (lv[1] + (s[sel] - fr["s0"]) * slope)
+            # the rail's centre line: the middle of the points in the top 5 cm
+            top = float(np.quantile(h, 0.995))
+            values.append((float(np.median(h[h >= top - 0.05])), int(sel.sum())))
+        if not values:
+            return None
+        v = np.array([a for a, _ in values])
+        return Measured(float(np.mean(v)), spread_uncertainty(v, floor=0.005), int(sum(b for _, b in values)), float(np.std(v)))
+
+
+# --------------------------------------------------------------------------- helpers
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    nv = np.linalg.norm(v)
+    if nv == 0:
+        raise ExtractionError("cannot tell the run direction")
+    return v / nv
+
+
+def _pooled_minor_axis(groups, min_ratio: float = 2.5) -> np.ndarray | None:
+    """The plan direction of least spread of point groups, each about its own centre.
+
+    For treads that is the run direction (treads are wider than deep); for riser
+    faces it is their normal. ``None`` when the spread is too round to tell.
+    """
+    groups = [g for g in groups if len(g) >= 3]
+    if not groups:
+        return None
+    cov = np.zeros((2, 2))
+    for g in groups:
+        c = g - g.mean(axis=0)
+        cov += c.T @ c
+    w, v = np.linalg.eigh(cov)
+    if w[0] <= 0 or w[1] / max(w[0], 1e-18) < min_ratio:
+        return None
+    return v[:, 0]
+
+
+def _fill_linear(values: np.ndarray) -> np.ndarray:
+    """Fill NaNs by linear inter/extrapolation over the index."""
+    v = np.array(values, float)
+    ok = np.isfinite(v)
+    if ok.all() or not ok.any():
+        return v
+    idx = np.arange(len(v))
+    if ok.sum() == 1:
+        return np.where(ok, v, v[ok][0])
+    coef = np.polyfit(idx[ok], v[ok], 1)
+    filled = np.interp(idx, idx[ok], v[ok])
+    out = idx < idx[ok].min()
+    out |= idx > idx[ok].max()
+    filled[out] = np.polyval(coef, idx[out])
+    return np.where(ok, v, filled)
+
+
+def _bbox(p: Patch, cell: float) -> np.ndarray:
+    from .geometry import _keys_ij
+
+    ij = _keys_ij(p.cells)
+    return np.r_[ij.min(axis=0) * cell, (ij.max(axis=0) + 1) * cell]
+
+
+def _bbox_gap(a: np.ndarray, b: np.ndarray) -> float:
+    dx = max(0.0, max(a[0], b[0]) - min(a[2], b[2]))
+    dy = max(0.0, max(a[1], b[1]) - min(a[3], b[3]))
+    return math.hypot(dx, dy)
+
+
+def _plausible(stair: StairParameters, s) -> bool:
+    for f in stair.flights:
+        if not (s["min_riser"] <= f.riser_height.value <= s["max_riser"]):
+            return False
+        if f.riser_height.residual > 0.03:
+            return False
+        if f.treads and not (0.12 <= f.going.value <= s["max_going"]):
+            return False
+        if f.width.value < 0.3:
+            return False
+    return True
+
+
+def classify_stair(flights, landings=()) -> tuple[str, str]:
+    """IFC stair type and turn ("left", "right", "none") from the flight directions.
+
+    Turns between consecutive flights are rounded to quarter turns:
+    one flight: straight; two flights: 0 -> two straight, 90 -> quarter turn,
+    180 -> half turn; three flights turning 90 twice -> two quarter turn;
+    four flights turning 90 three times -> three quarter turn. A winder flight
+    (no landing, treads not rectangles) makes it a winding stair.
+    """
+    if not flights:
+        return "NOTDEFINED", "none"
+    turns = []
+    for a, b in zip(flights[:-1], flights[1:]):
+        da, db = np.array(a.direction), np.array(b.direction)
+        turns.append(math.degrees(math.atan2(da[0] * db[1] - da[1] * db[0], float(da @ db))))
+    quarters = [int(round(t / 90.0)) for t in turns]
+    for i, q in enumerate(quarters):
+        if abs(q) == 2:
+            # a half turn has no angular sense: the next flight lies to the left or right
+            a, b = flights[i], flights[i + 1]
+            da = np.array(a.direction)
+            off = np.array(b.start[:2]) - np.array(a.end[:2])
+            quarters[i] = 2 if da[0] * off[1] - da[1] * off[0] >= 0 else -2
+    total = sum(quarters)
+    turn = "none" if total == 0 else ("left" if total > 0 else "right")
+    if any(f.winder for f in flights):
+        return ("QUARTER_WINDING_STAIR" if abs(total) <= 1 else "HALF_WINDING_STAIR"), turn
+    n = len(flights)
+    mags = [abs(q) for q in quarters]
+    if n == 1:
+        return "STRAIGHT_RUN_STAIR", "none"
+    if n == 2:
+        return {0: "TWO_STRAIGHT_RUN_STAIR", 1: "QUARTER_TURN_STAIR", 2: "HALF_TURN_STAIR"}.get(mags[0], "NOTDEFINED"), turn
+    same_sign = len({q > 0 for q in quarters if q}) <= 1
+    if n == 3 and mags == [1, 1] and same_sign:
+        return "TWO_QUARTER_TURN_STAIR", turn
+    if n == 4 and mags == [1, 1, 1] and same_sign:
+        return "THREE_QUARTER_TURN_STAIR", turn
+    if all(m == 0 for m in mags):
+        return "TWO_STRAIGHT_RUN_STAIR", "none"
+    return "NOTDEFINED", turn

@@ -1,0 +1,126 @@
+"""Stair instances: split the stair-labelled points of a scan into staircases.
+
+DBSCAN over the Stair and Railing points (thesis section 3.3.1: eps 0.134 m,
+minPts 4, after Hahsler et al. 2019), optionally with eps read off the
+k-distance curve. The points are thinned to a voxel grid first so that the
+clustering costs the same whatever the scan density, and clusters with fewer
+than ``min_cluster_points`` original points are dropped (Open3D's and
+scikit-learn's ``min_points``/``min_samples`` is a core-point test, not a
+minimum cluster size).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..constants import STAIR_LABELS
+from ..errors import check_param
+from ..types import PointCloud
+from .geometry import voxel_thin
+
+log = logging.getLogger(__name__)
+
+
+def k_distance_eps(xyz: np.ndarray, k: int = 4, *, max_points: int = 20000, seed: int = 0) -> float:
+    """DBSCAN eps from the knee of the sorted k-distance curve (Kneedle: farthest
+    point from the chord joining the curve's ends)."""
+    xyz = np.asarray(xyz, float)
+    if len(xyz) <= k + 1:
+        return float("nan")
+    if len(xyz) > max_points:
+        xyz = xyz[np.random.default_rng(seed).choice(len(xyz), max_points, replace=False)]
+    d, _ = cKDTree(xyz).query(xyz, k=k + 1)
+    curve = np.sort(d[:, -1])
+    x = np.linspace(0.0, 1.0, len(curve))
+    span = curve[-1] - curve[0]
+    if span <= 0:
+        return float(curve[-1])
+    y = (curve - curve[0]) / span
+    knee = int(np.argmax(x - y))  # convex increasing curve: knee is farthest below the chord
+    return float(curve[knee])
+
+
+def _dbscan(xyz: np.ndarray, eps: float, min_points: int, backend: str) -> np.ndarray:
+    if backend in ("auto", "open3d"):
+        try:
+            import open3d as o3d  # lazy: the core must run where libusb/Open3D is missing
+
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.ascontiguousarray(xyz)))
+            return np.asarray(pc.cluster_dbscan(eps=eps, min_points=min_points, print_progress=False))
+        except (ImportError, OSError) as exc:
+            if backend == "open3d":
+                raise
+            log.debug("open3d unavailable (%s); DBSCAN with scikit-learn", exc)
+    from sklearn.cluster import DBSCAN
+
+    return DBSCAN(eps=eps, min_samples=min_points).fit_predict(xyz)
+
+
+def find_stair_instances(
+    cloud: PointCloud,
+    labels: np.ndarray | None = None,
+    *,
+    eps: float = 0.13,
+    min_points: int = 4,
+    auto_eps: bool = False,
+    min_cluster_points: int = 500,
+    voxel: float = 0.04,
+    stair_labels: tuple[int, ...] = tuple(int(v) for v in STAIR_LABELS),
+    backend: str = "auto",
+) -> list[np.ndarray]:
+    """Index arrays of the points of each staircase, biggest first.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+    labels : (n,) class codes; defaults to the cloud's ``label`` attribute.
+    eps : float
+        DBSCAN neighbourhood radius in metres (thesis: 0.134).
+    min_points : int
+        DBSCAN core-point count (thesis: 4), counted on the voxel-thinned points.
+    auto_eps : bool
+        Take eps from the knee of the k-distance curve instead (never below ``1.5 * voxel``).
+    min_cluster_points : int
+        Clusters with fewer original points are dropped (noise, stray misclassifications).
+    voxel : float
+        Thinning before clustering (metres); must be well below ``eps``.
+    stair_labels : label codes that belong to a staircase (Stair, Railing).
+    backend : "auto", "open3d" or "sklearn"
+
+    Returns
+    -------
+    list of (m,) int64 arrays into ``cloud`` (empty when there is no stair point).
+    """
+    check_param(eps > 0, "eps", "find_stair_instances", "a float in (0, inf)", eps)
+    check_param(min_points >= 1, "min_points", "find_stair_instances", "an int >= 1", min_points)
+    check_param(backend in ("auto", "open3d", "sklearn"), "backend", "find_stair_instances", '"auto", "open3d" or "sklearn"', backend)
+    if labels is None:
+        labels = cloud.labels
+    if labels is None:
+        check_param(False, "labels", "find_stair_instances", "per-point class codes (or a cloud with a 'label' attribute)", None)
+    labels = np.asarray(labels)
+    cand = np.flatnonzero(np.isin(labels, stair_labels))
+    if len(cand) < max(min_cluster_points, 1):
+        return []
+    local = cloud.xyz[cand] - cloud.xyz[cand].min(axis=0)
+    centres, inverse = voxel_thin(local, voxel if voxel < eps else 0.0)
+    if auto_eps:
+        est = k_distance_eps(centres, k=min_points)
+        if np.isfinite(est):
+            eps = max(est, 1.5 * voxel)
+            log.info("automatic DBSCAN eps: %.3f m", eps)
+    voxel_cluster = _dbscan(centres, eps, min_points, backend)
+    point_cluster = voxel_cluster[inverse]
+    out = []
+    for c in np.unique(point_cluster):
+        if c < 0:
+            continue
+        members = cand[point_cluster == c]
+        if len(members) >= min_cluster_points:
+            out.append(np.sort(members))
+    out.sort(key=len, reverse=True)
+    log.info("%d stair instance(s) from %d stair points", len(out), len(cand))
+    return out

@@ -1,0 +1,193 @@
+"""Levelling: estimate the up direction from the horizontal surfaces of a scan
+(floors, treads, landings) and rotate the cloud so that z points up.
+
+A scan that a total station or a levelled TLS produced is already level and
+comes back unchanged (identity rotation). A handheld or RGB-D frame is tilted
+arbitrarily; there, ``up_hint="auto"`` takes the up direction as the normal of
+the biggest plane family whose biggest plane lies low (the floor is the big
+low plane).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from ..constants import Label
+from ..errors import check_param
+from ..types import PointCloud
+from .geometry import estimate_normals, voxel_thin
+
+log = logging.getLogger(__name__)
+
+#: labels whose surfaces are horizontal (walking surfaces)
+_HORIZONTAL_LABELS = (int(Label.FLOOR), int(Label.STAIR))
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation (3, 3) that turns unit vector ``a`` onto unit vector ``b``."""
+    a = np.asarray(a, float) / np.linalg.norm(a)
+    b = np.asarray(b, float) / np.linalg.norm(b)
+    v = np.cross(a, b)
+    c = float(np.dot(a, b))
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # opposite: turn half a revolution about any axis normal to a
+        axis = np.cross(a, [1.0, 0.0, 0.0])
+        if np.linalg.norm(axis) < 1e-6:
+            axis = np.cross(a, [0.0, 1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s**2)
+
+
+def _refine_up(normals: np.ndarray, up: np.ndarray, angles=(0.5, 0.2, 0.08)) -> tuple[np.ndarray, int]:
+    """Principal direction of the normals within shrinking cones about ``up``."""
+    used = 0
+    for ang in angles:
+        cosang = np.abs(normals @ up)
+        sel = normals[cosang >= np.cos(ang)]
+        if len(sel) < 20:
+            break
+        w, v = np.linalg.eigh(sel.T @ sel)
+        new = v[:, 2]
+        up = new if new @ up >= 0 else -new
+        used = len(sel)
+    return up, used
+
+
+def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01) -> np.ndarray:
+    """Up from scratch: among the dominant normal directions, the one whose
+    biggest plane is the lowest of its planes (the floor)."""
+    from scipy.cluster.vq import kmeans2
+
+    both = np.vstack([normals, -normals])
+    rng = np.random.default_rng(0)
+    sample = both[rng.choice(len(both), size=min(len(both), 20000), replace=False)]
+    centres, _ = kmeans2(sample, 8, seed=0, minit="++")
+    centres = centres[np.linalg.norm(centres, axis=1) > 0.5]
+    centres /= np.linalg.norm(centres, axis=1, keepdims=True)
+    best, best_score = np.array([0.0, 0.0, 1.0]), -1.0
+    for c in centres:
+        c, support = _refine_up(normals, c)
+        if support < 50:
+            continue
+        on = np.abs(normals @ c) >= np.cos(0.1)
+        e = xyz[on] @ c
+        allz = xyz @ c
+        hist, edges = np.histogram(e, bins=np.arange(e.min(), e.max() + 2 * bin_size, bin_size))
+        peak = edges[int(hist.argmax())]
+        # the floor carries the scene: almost everything lies above it
+        above = float(np.mean(allz >= peak - 0.05))
+        score = hist.max() * above
+        if score > best_score:
+            best, best_score = c, score
+    return best
+
+
+def estimate_up(
+    cloud: PointCloud,
+    labels: np.ndarray | None = None,
+    *,
+    up_hint="z",
+    max_tilt: float = 0.6,
+    voxel: float = 0.03,
+    k_normals: int = 16,
+    max_points: int = 200_000,
+    seed: int = 0,
+) -> np.ndarray:
+    """The up direction of a scan, (3,) unit vector in the cloud's frame.
+
+    Parameters
+    ----------
+    up_hint : "z", "auto" or a 3-vector
+        Roughly where up is. ``"z"``: +z (a TLS scan, levelled or slightly
+        tilted); ``"auto"``: the normal of the big low plane (the floor).
+    max_tilt : float
+        Radians; normals farther than this from the hint are not horizontal surfaces.
+    voxel : float
+        Thinning before the normals (metres); the fit needs directions, not detail.
+    """
+    check_param(max_tilt > 0 and max_tilt < np.pi / 2, "max_tilt", "estimate_up", "a float in (0, pi/2)", max_tilt)
+    xyz = cloud.xyz - cloud.offset
+    if labels is not None:
+        labels = np.asarray(labels)
+        horizontal = np.isin(labels, _HORIZONTAL_LABELS)
+        if horizontal.sum() >= 100:
+            xyz = xyz[horizontal]
+    if len(xyz) > max_points:
+        rng = np.random.default_rng(seed)
+        xyz = xyz[rng.choice(len(xyz), max_points, replace=False)]
+    pts, _ = voxel_thin(xyz, voxel)
+    if len(pts) < 30:
+        return np.array([0.0, 0.0, 1.0])
+    normals, flatness = estimate_normals(pts, k=k_normals)
+    flat = flatness > 0.8
+    pts, normals = pts[flat], normals[flat]
+    if isinstance(up_hint, str) and up_hint == "auto":
+        return _auto_up(pts, normals)
+    hint = np.array([0.0, 0.0, 1.0]) if (isinstance(up_hint, str) and up_hint == "z") else np.asarray(up_hint, float)
+    if hint.shape != (3,) or not np.linalg.norm(hint) > 0:
+        check_param(False, "up_hint", "level_cloud", '"z", "auto" or a non-zero 3-vector', up_hint)
+    hint = hint / np.linalg.norm(hint)
+    up, support = _refine_up(normals, hint, angles=(max_tilt, 0.2, 0.08, 0.04))
+    if support < 20:
+        log.info("too few horizontal surfaces to estimate the up direction; keeping the hint")
+        return hint
+    return up
+
+
+def level_cloud(
+    cloud: PointCloud,
+    labels: np.ndarray | None = None,
+    *,
+    up_hint="z",
+    max_tilt: float = 0.6,
+    min_tilt: float = 0.0015,
+    voxel: float = 0.03,
+    k_normals: int = 16,
+    seed: int = 0,
+) -> tuple[PointCloud, np.ndarray]:
+    """Rotate a cloud so that its floors and treads are horizontal (z up).
+
+    The rotation turns about the cloud's local origin (:attr:`PointCloud.offset`),
+    so survey coordinates stay exact. Point normals, if present, are rotated too.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+    labels : (n,) class codes, optional
+        When given, only Floor and Stair points vote for the up direction.
+    up_hint, max_tilt, voxel, k_normals, seed
+        See :func:`estimate_up`.
+    min_tilt : float
+        Radians; a smaller estimated tilt counts as level and returns the identity
+        (a levelled scan is not rotated by its own noise).
+
+    Returns
+    -------
+    levelled : PointCloud
+    rotation : (3, 3) float64
+        ``levelled.local = rotation @ cloud.local``.
+
+    Example
+    -------
+    >>> levelled, R = level_cloud(cloud)            # doctest: +SKIP
+    """
+    if labels is None:
+        labels = cloud.labels
+    up = estimate_up(cloud, labels, up_hint=up_hint, max_tilt=max_tilt, voxel=voxel, k_normals=k_normals, seed=seed)
+    tilt = float(np.arccos(np.clip(up[2], -1.0, 1.0)))
+    if tilt < min_tilt:
+        return cloud, np.eye(3)
+    rot = rotation_between(up, [0.0, 0.0, 1.0])
+    log.info("levelling: up direction tilted %.3f degrees from z", np.degrees(tilt))
+    local = (cloud.xyz - cloud.offset) @ rot.T
+    out = cloud.with_xyz(local + cloud.offset)
+    if cloud.normals is not None:
+        out = out.with_attributes(normals=(np.asarray(cloud.normals, float) @ rot.T).astype(cloud.normals.dtype))
+    return out, rot

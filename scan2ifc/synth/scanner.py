@@ -1,0 +1,405 @@
+"""A virtual laser scanner: cast rays from stations on the scanner's angular
+grid into any triangle mesh and keep the first hit, the way a terrestrial laser
+scanner (TLS), a mobile scanner or an RGB-D camera samples a scene.
+
+What makes the points look like a real scan rather than a surface sampling:
+
+* rays on an angular grid, so density falls with range and with grazing
+  incidence, and surfaces hidden from every station get no points at all;
+* a range window (no points beyond ``max_range`` or closer than ``min_range``,
+  a hole under the tripod where the scanner cannot look down);
+* Gaussian range noise along the ray (growing with range and incidence);
+* mixed pixels at depth edges (a beam split between a foreground edge and the
+  background returns a range between them) and a few stray outliers;
+* a small registration error per station when the stations are merged;
+* an RGB colour from the surface colour under room lighting, and an intensity
+  from the surface's reflectance and the incidence angle.
+
+Rays are cast in float32 in coordinates local to ``origin``; the hits are
+moved back to world coordinates in float64 at the end, so points keep
+millimetres at 5e5 m.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..constants import Label
+from ..errors import check_param
+from ..progress import progress
+from ..types import PointCloud
+
+log = logging.getLogger(__name__)
+
+MODES = ("tls", "mobile", "rgbd")
+
+
+@dataclass(frozen=True)
+class ScannerModel:
+    """Settings of one kind of scanner (angles in degrees, lengths in metres)."""
+
+    min_elevation: float  # lowest ray above the horizon (negative = below)
+    max_elevation: float
+    min_range: float
+    max_range: float
+    mixed_pixels: float  # probability that a pixel at a depth edge returns a mixed range
+    outliers: float  # fraction of points that are stray returns
+    registration_error: float  # 1 sigma translation error per station (rotation scaled from it)
+    range_noise_growth: float  # noise sigma grows by this factor per metre (tls, mobile) or * r^2 (rgbd)
+    fov_h: float = 360.0
+    fov_v: float = 150.0
+
+
+SCANNERS = {
+    # phase-based TLS (FARO Focus-like): 300 degrees vertical, 0.6-70 m
+    "tls": ScannerModel(-60.0, 90.0, 0.6, 70.0, 0.5, 0.002, 0.002, 0.01),
+    # handheld / backpack SLAM scanner: sparse, noisier, drifting poses
+    "mobile": ScannerModel(-50.0, 90.0, 0.5, 30.0, 0.8, 0.01, 0.006, 0.03),
+    # RGB-D camera (RealSense / Kinect-like depth frame): 87 x 58 degrees, 0.3-5 m
+    "rgbd": ScannerModel(-29.0, 29.0, 0.3, 5.0, 0.7, 0.005, 0.0, 0.0025, fov_h=87.0, fov_v=58.0),
+}
+
+
+# ---------------------------------------------------------------------- rays
+def _sphere_grid(step: float, model: ScannerModel, phase: float):
+    """Unit ray directions (n_el, n_az, 3) on a levelled scanner's angular grid."""
+    el0, el1 = math.radians(model.min_elevation), math.radians(model.max_elevation)
+    n_el = max(2, int(round((el1 - el0) / step)))
+    n_az = max(4, int(round(2 * math.pi / step)))
+    el = el0 + (np.arange(n_el) + 0.5) * (el1 - el0) / n_el
+    az = phase + np.arange(n_az) * (2 * math.pi / n_az)
+    ce, se = np.cos(el)[:, None], np.sin(el)[:, None]
+    d = np.empty((n_el, n_az, 3), np.float32)
+    d[..., 0] = ce * np.cos(az)[None]
+    d[..., 1] = ce * np.sin(az)[None]
+    d[..., 2] = se
+    return d, True
+
+
+def _look_rotation(position, target, roll: float):
+    """Camera-to-world rotation (columns: right, down, forward) looking at ``target``."""
+    fwd = np.asarray(target, float) - np.asarray(position, float)
+    fwd /= np.linalg.norm(fwd)
+    up = np.array([0.0, 0.0, 1.0])
+    right = np.cross(fwd, up)
+    if np.linalg.norm(right) < 1e-6:
+        right = np.array([1.0, 0.0, 0.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(fwd, right)
+    c, s = math.cos(roll), math.sin(roll)
+    r2 = c * right + s * down
+    d2 = -s * right + c * down
+    return np.column_stack([r2, d2, fwd])
+
+
+def _pinhole_grid(width: int, height: int, model: ScannerModel, rotation: np.ndarray):
+    """Unit ray directions (height, width, 3) of a pinhole depth camera."""
+    fx = (width / 2) / math.tan(math.radians(model.fov_h) / 2)
+    fy = (height / 2) / math.tan(math.radians(model.fov_v) / 2)
+    u = (np.arange(width) + 0.5 - width / 2) / fx
+    v = (np.arange(height) + 0.5 - height / 2) / fy
+    cam = np.stack(np.broadcast_arrays(u[None, :], v[:, None], np.ones((height, width))), axis=-1)
+    cam /= np.linalg.norm(cam, axis=-1, keepdims=True)
+    return (cam @ rotation.T).astype(np.float32), False
+
+
+# ---------------------------------------------------------------------- engine
+class _Caster:
+    """Open3D's RaycastingScene over a float32 local mesh (imported lazily)."""
+
+    def __init__(self, local_vertices: np.ndarray, triangles: np.ndarray):
+        import open3d as o3d  # lazy: the core of scan2ifc works without Open3D
+
+        self._o3d = o3d
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(
+            o3d.core.Tensor(np.ascontiguousarray(local_vertices, np.float32)),
+            o3d.core.Tensor(np.ascontiguousarray(triangles, np.uint32)),
+        )
+
+    def cast(self, origin: np.ndarray, dirs: np.ndarray, chunk: int = 1 << 21):
+        """t (n,) float32 (inf for no hit), triangle (n,) int64 (-1), normal (n, 3) float32."""
+        n = len(dirs)
+        t = np.empty(n, np.float32)
+        tri = np.empty(n, np.int64)
+        nrm = np.empty((n, 3), np.float32)
+        for s in range(0, n, chunk):
+            d = dirs[s:s + chunk]
+            rays = np.empty((len(d), 6), np.float32)
+            rays[:, :3] = origin
+            rays[:, 3:] = d
+            ans = self.scene.cast_rays(self._o3d.core.Tensor(rays))
+            t[s:s + chunk] = ans["t_hit"].numpy()
+            ids = ans["primitive_ids"].numpy().astype(np.int64)
+            ids[~np.isfinite(t[s:s + chunk])] = -1
+            tri[s:s + chunk] = ids
+            nrm[s:s + chunk] = ans["primitive_normals"].numpy()
+        return t, tri, nrm
+
+
+def _mixed_pixels(t: np.ndarray, tri: np.ndarray, valid: np.ndarray, wrap: bool, prob: float, rng):
+    """Mixed pixels at depth edges of one station's range image (h, w).
+
+    A foreground pixel whose neighbour lies much farther returns, with
+    probability ``prob``, a range between the two; it takes the class of
+    whichever surface it lands nearer to. Returns new t, triangle, and the mask
+    of mixed pixels.
+    """
+    h, w = t.shape
+    tt = np.where(valid, t, np.nan)
+    partner_t = np.full_like(t, np.nan)
+    partner_tri = np.full(tri.shape, -1, np.int64)
+    for axis, shift in ((1, 1), (1, -1), (0, 1), (0, -1)):
+        if axis == 1 and not wrap:
+            nb = np.full_like(tt, np.nan)
+            nbt = np.full(tri.shape, -1, np.int64)
+            if shift == 1:
+                nb[:, :-1], nbt[:, :-1] = tt[:, 1:], tri[:, 1:]
+            else:
+                nb[:, 1:], nbt[:, 1:] = tt[:, :-1], tri[:, :-1]
+        elif axis == 1:
+            nb, nbt = np.roll(tt, -shift, axis=1), np.roll(tri, -shift, axis=1)
+        else:
+            nb = np.full_like(tt, np.nan)
+            nbt = np.full(tri.shape, -1, np.int64)
+            if shift == 1:
+                nb[:-1], nbt[:-1] = tt[1:], tri[1:]
+            else:
+                nb[1:], nbt[1:] = tt[:-1], tri[:-1]
+        with np.errstate(invalid="ignore"):
+            jump = (nb - tt) > np.maximum(0.08, 0.04 * tt)
+        take = jump & np.isnan(partner_t)
+        partner_t[take] = nb[take]
+        partner_tri[take] = nbt[take]
+    edge = ~np.isnan(partner_t)
+    mixed = edge & (rng.random(t.shape) < prob)
+    u = rng.random(t.shape).astype(np.float32)
+    t2 = t.copy()
+    tri2 = tri.copy()
+    t2[mixed] = t[mixed] + u[mixed] * (partner_t[mixed] - t[mixed])
+    far = mixed & (u > 0.5)
+    tri2[far] = partner_tri[far]
+    return t2, tri2, mixed
+
+
+def _default_origin(vertices: np.ndarray) -> np.ndarray:
+    # a round number near the data keeps float32 local coordinates small
+    return np.round((vertices.min(axis=0) + vertices.max(axis=0)) / 2.0, 0)
+
+
+def _luminance(rgb):
+    return (0.299 * rgb[..., 0] + 0.587 * rgb[..., 1] + 0.114 * rgb[..., 2]) / 255.0
+
+
+_CLASS_COLORS = {
+    int(Label.WALL): (222, 220, 212), int(Label.CEILING): (238, 238, 234), int(Label.FLOOR): (140, 130, 120),
+    int(Label.FURNITURE): (120, 90, 60), int(Label.STAIR): (170, 166, 158), int(Label.COLUMN): (190, 188, 182),
+    int(Label.RAILING): (60, 62, 66),
+}
+
+
+def class_colors(triangle_label: np.ndarray) -> np.ndarray:
+    """A plausible surface colour (t, 3) uint8 per triangle from its class."""
+    out = np.full((len(triangle_label), 3), 160, np.uint8)
+    for code, col in _CLASS_COLORS.items():
+        out[triangle_label == code] = col
+    return out
+
+
+def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, *,
+              triangle_color=None, mode: str = "tls", n_points: int | None = 1_000_000,
+              angular_step: float | None = None, noise: float = 0.003, max_range: float | None = None,
+              min_range: float | None = None, mixed_pixels: float | None = None, outliers: float | None = None,
+              registration_error: float | None = None, look_at=None, roll: float | None = None,
+              resolution: tuple[int, int] | None = None, origin=None, seed: int = 0,
+              outlier_label: int = int(Label.UNCLASSIFIED), source: str = "scan_mesh") -> PointCloud:
+    """Scan any triangle mesh with a virtual scanner.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64 world coordinates (metres)
+    triangles : (t, 3) int vertex indices
+    triangle_label : (t,) class code per triangle
+    triangle_instance : (t,) instance id per triangle (0 = none)
+    stations : (k, 3) scanner positions, world coordinates. ``rgbd`` uses the
+        first one as the camera position.
+    triangle_color : (t, 3) uint8 surface colour; default by class
+    mode : ``"tls"`` (levelled panorama per station), ``"mobile"`` (the
+        same, sparse, noisier, drifting poses; give many stations along a path)
+        or ``"rgbd"`` (one pinhole depth frame from ``stations[0]`` towards
+        ``look_at``, tilted and rolled)
+    n_points : target number of points in total; the angular step is chosen to
+        reach it (a pilot scan measures how many rays hit) and the result is
+        subsampled to exactly it when more came back. None: use ``angular_step``.
+    angular_step : the angular step (radians) when ``n_points`` is None
+    noise : 1 sigma range noise (metres) at short range; it grows with range and
+        incidence as the scanner model says
+    max_range, min_range, mixed_pixels, outliers, registration_error :
+        override the :data:`SCANNERS` model of the mode
+    look_at : (3,) world point the RGB-D camera looks at (default: the mesh centre)
+    roll : RGB-D camera roll (radians); default random within +-8 degrees
+    resolution : RGB-D frame (width, height); default from ``n_points``, at most 1280 x 960
+    origin : (3,) local origin for the float32 ray casting; default the mesh centre, rounded
+    seed : seeds every random choice; the same seed gives the same cloud
+    outlier_label : class code of stray returns (they hit no surface)
+
+    Returns
+    -------
+    PointCloud
+        ``xyz`` float64 world; attributes ``label`` uint8, ``instance`` int32,
+        ``rgb`` (n, 3) uint8, ``intensity`` float32 in [0, 1], ``scan_index``
+        int32 (station), ``triangle`` int32 (hit triangle, -1 for outliers).
+        ``offset`` is ``origin``.
+    """
+    check_param(mode in MODES, "mode", "scan_mesh", f"one of {MODES}", mode)
+    check_param(noise is not None and noise >= 0, "noise", "scan_mesh", "a float in [0, inf)", noise)
+    check_param(n_points is None or n_points > 0, "n_points", "scan_mesh", "a positive int or None", n_points)
+    check_param(n_points is not None or (angular_step is not None and angular_step > 0), "angular_step",
+                "scan_mesh", "a positive float when n_points is None", angular_step)
+    vertices = np.asarray(vertices, np.float64)
+    triangles = np.asarray(triangles, np.int64)
+    triangle_label = np.asarray(triangle_label)
+    triangle_instance = np.asarray(triangle_instance)
+    stations = np.asarray(stations, np.float64).reshape(-1, 3)
+    check_param(len(stations) > 0, "stations", "scan_mesh", "at least one (3,) position", stations.shape)
+    check_param(len(triangles) > 0, "triangles", "scan_mesh", "a non-empty (t, 3) array", triangles.shape)
+    model = SCANNERS[mode]
+    max_range = model.max_range if max_range is None else float(max_range)
+    min_range = model.min_range if min_range is None else float(min_range)
+    p_mixed = model.mixed_pixels if mixed_pixels is None else float(mixed_pixels)
+    p_out = model.outliers if outliers is None else float(outliers)
+    reg = model.registration_error if registration_error is None else float(registration_error)
+    colors = class_colors(triangle_label) if triangle_color is None else np.asarray(triangle_color, np.uint8)
+    origin = _default_origin(vertices) if origin is None else np.asarray(origin, np.float64).reshape(3)
+    rng = np.random.default_rng([int(seed), 0x5CA7])
+    caster = _Caster(vertices - origin, triangles)
+    local_st = (stations - origin).astype(np.float32)
+
+    if mode == "rgbd":
+        stations = stations[:1]
+        local_st = local_st[:1]
+        target = (vertices.min(0) + vertices.max(0)) / 2 if look_at is None else np.asarray(look_at, float)
+        r = roll if roll is not None else math.radians(rng.uniform(-8.0, 8.0))
+        rotation = _look_rotation(stations[0], target, r)
+
+    def grid(step_or_res, k):
+        if mode == "rgbd":
+            w, h = step_or_res
+            return _pinhole_grid(w, h, model, rotation)
+        return _sphere_grid(step_or_res, model, phase=float(phases[k]))
+
+    phases = rng.uniform(0, 2 * math.pi, len(stations))
+    # registration error of each station: independent for TLS (target-based registration),
+    # a random walk plus jitter for a mobile scanner (SLAM drift)
+    if mode == "mobile":
+        drift = np.cumsum(rng.normal(0.0, reg / 3.0, (len(stations), 4)), axis=0)
+        pose_err = drift + rng.normal(0.0, reg / 2.0, (len(stations), 4))
+    else:
+        pose_err = rng.normal(0.0, reg, (len(stations), 4))
+    pose_err[:, 3] /= 10.0  # radians about z: 2 mm -> 0.01 degrees
+    fov = math.radians(model.fov_h) * math.radians(model.max_elevation - model.min_elevation) if mode != "rgbd" \
+        else 1.0
+    # pilot scan: how many rays come back within the range window
+    if n_points is not None:
+        pilot_rays = 0
+        pilot_hits = 0
+        for k in range(len(stations)):
+            arg = (64, 43) if mode == "rgbd" else math.sqrt(fov / 4096)
+            d, _ = grid(arg, k)
+            d = d.reshape(-1, 3)
+            t, _, _ = caster.cast(local_st[k], d)
+            pilot_rays += len(d)
+            pilot_hits += int(np.count_nonzero((t >= min_range) & (t <= max_range)))
+        frac = max(pilot_hits / max(pilot_rays, 1), 1e-3)
+        want_rays = n_points / frac * 1.04 + 64
+        if mode == "rgbd":
+            if resolution is None:
+                h = int(round(math.sqrt(want_rays / 1.5)))
+                w = int(round(h * 1.5))
+                if w * h > 1280 * 960:
+                    log.info("an RGB-D frame holds at most 1280 x 960 pixels; n_points %d not reached", n_points)
+                    w, h = 1280, 960
+                resolution = (max(w, 8), max(h, 6))
+            step = None
+        else:
+            step = math.sqrt(len(stations) * fov / want_rays)
+    else:
+        step = float(angular_step)
+        if mode == "rgbd" and resolution is None:
+            resolution = (640, 480)
+
+    xs, labs, insts, rgbs, ints, idx, tris = [], [], [], [], [], [], []
+    for k in progress(range(len(stations)), "scanning", total=len(stations)):
+        d, wrap = grid(resolution if mode == "rgbd" else step, k)
+        shape = d.shape[:2]
+        d = d.reshape(-1, 3)
+        t, tri, nrm = caster.cast(local_st[k], d)
+        valid = np.isfinite(t) & (t >= min_range) & (t <= max_range)
+        t_img = t.reshape(shape)
+        tri_img = tri.reshape(shape)
+        if p_mixed > 0:
+            t_m, tri_m, mixed = _mixed_pixels(t_img, tri_img, valid.reshape(shape), wrap, p_mixed, rng)
+            t, tri, mixed = t_m.reshape(-1), tri_m.reshape(-1), mixed.reshape(-1)
+        keep = np.flatnonzero(valid)
+        t, tri, nrm, d = t[keep].astype(np.float64), tri[keep], nrm[keep], d[keep].astype(np.float64)
+        cos_inc = np.abs(np.einsum("ij,ij->i", nrm.astype(np.float64), d))
+        cos_inc = np.clip(cos_inc, 0.02, 1.0)
+        # range noise: grows with range (and with r^2 for a depth camera) and at grazing incidence
+        if mode == "rgbd":
+            sigma = noise + model.range_noise_growth * t ** 2
+        else:
+            sigma = noise * (1.0 + model.range_noise_growth * t)
+        sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc))
+        t_noisy = t + rng.normal(0.0, 1.0, len(t)) * sigma
+        # stray returns (multipath, dust, a passer-by): mostly a little in front of or
+        # behind the surface, some anywhere along the ray
+        stray = rng.random(len(t)) < p_out
+        n_s = int(stray.sum())
+        near = t[stray] + rng.laplace(0.0, 0.15, n_s)
+        anywhere = rng.uniform(min_range, np.maximum(t[stray], min_range + 1e-3))
+        t_noisy[stray] = np.clip(np.where(rng.random(n_s) < 0.8, near, anywhere), min_range, max_range)
+        local = local_st[k].astype(np.float64) + d * t_noisy[:, None]
+        if reg > 0:
+            # registration of this station into the common frame is off by a small rigid motion
+            ca, sa = math.cos(pose_err[k, 3]), math.sin(pose_err[k, 3])
+            rel = local - local_st[k]
+            rel = np.column_stack([ca * rel[:, 0] - sa * rel[:, 1], sa * rel[:, 0] + ca * rel[:, 1], rel[:, 2]])
+            local = local_st[k] + rel + pose_err[k, :3]
+        lab = triangle_label[np.maximum(tri, 0)].astype(np.uint8)
+        ins = triangle_instance[np.maximum(tri, 0)].astype(np.int32)
+        tri32 = tri.astype(np.int32)
+        lab[stray] = outlier_label
+        ins[stray] = 0
+        tri32[stray] = -1
+        base = colors[np.maximum(tri, 0)].astype(np.float32)
+        # room light from above: horizontal faces lit evenly, walls a bit darker, a
+        # per-station exposure; the laser's own incidence does not light the photo
+        nz = np.abs(nrm[:, 2])
+        shade = (0.78 + 0.17 * nz) * rng.uniform(0.92, 1.08)
+        rgb = base * shade[:, None] + rng.normal(0.0, 4.0, (len(t), 3))
+        rgb[stray] = rng.uniform(0, 255, (int(stray.sum()), 3))
+        albedo = 0.15 + 0.75 * _luminance(base)
+        inten = albedo * (0.2 + 0.8 * cos_inc) / (1.0 + (t / 35.0) ** 2) + rng.normal(0.0, 0.015, len(t))
+        inten[stray] *= 0.3
+        xs.append(local)
+        labs.append(lab)
+        insts.append(ins)
+        rgbs.append(np.clip(rgb, 0, 255).astype(np.uint8))
+        ints.append(np.clip(inten, 0.0, 1.0).astype(np.float32))
+        idx.append(np.full(len(t), k, np.int32))
+        tris.append(tri32)
+    local = np.concatenate(xs) if xs else np.zeros((0, 3))
+    attrs = {
+        "label": np.concatenate(labs), "instance": np.concatenate(insts), "rgb": np.concatenate(rgbs),
+        "intensity": np.concatenate(ints), "scan_index": np.concatenate(idx), "triangle": np.concatenate(tris),
+    }
+    if n_points is not None and len(local) > n_points:
+        pick = np.sort(rng.choice(len(local), n_points, replace=False))
+        local = local[pick]
+        attrs = {k: v[pick] for k, v in attrs.items()}
+    log.info("scanned %d points from %d stations (%s)", len(local), len(stations), mode)
+    return PointCloud(origin + local, attrs, offset=origin, source=source)

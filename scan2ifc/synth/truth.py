@@ -1,0 +1,76 @@
+"""The ground-truth file of a simulated scan: versioned JSON.
+
+Layout (the JSON Schema ships as ``scan2ifc/schemas/truth.schema.json``)::
+
+    {"schema_version": "1.0",
+     "seed": 7,
+     "scene": {"stair_type": ..., "offset": [x, y, z], "rotation": rad,
+               "storey_elevations": [...], "mode": "tls", "stations": [[x, y, z], ...], ...},
+     "stairs": [to_dict(StairParameters), ...]}
+
+Every stair follows the flight convention of :mod:`scan2ifc.types`, in world
+coordinates; ``Measured`` values carry uncertainty 0 (they are exact).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..atomic import write_text
+from ..errors import ReadError
+from ..types import SCHEMA_VERSION, StairParameters, stair_parameters_from_dict, to_dict
+
+TRUTH_SCHEMA_VERSION = SCHEMA_VERSION
+
+
+def schema_path() -> Path:
+    """Where the truth file's JSON Schema is."""
+    return Path(__file__).resolve().parents[1] / "schemas" / "truth.schema.json"
+
+
+def make_truth(stairs, *, seed: int | None, scene: Mapping[str, Any]) -> dict:
+    """The truth dictionary (plain JSON data) of some staircases and a scene description."""
+    return {
+        "schema_version": TRUTH_SCHEMA_VERSION,
+        "seed": None if seed is None else int(seed),
+        "scene": to_dict(dict(scene)),
+        "stairs": [to_dict(s) if isinstance(s, StairParameters) else to_dict(dict(s)) for s in stairs],
+    }
+
+
+def write_truth(truth: Mapping[str, Any], path: str | os.PathLike) -> Path:
+    """Write a truth dictionary (``stairs`` as dicts or :class:`StairParameters`) as JSON, atomically."""
+    data = dict(truth)
+    data["stairs"] = [to_dict(s) for s in data.get("stairs", [])]
+    data.setdefault("schema_version", TRUTH_SCHEMA_VERSION)
+    write_text(path, json.dumps(to_dict(data), indent=1) + "\n")
+    return Path(path)
+
+
+def read_truth(path: str | os.PathLike) -> dict:
+    """Read a truth file; returns the same plain dictionary :func:`write_truth` got.
+
+    Use :func:`stairs_from_truth` for the :class:`StairParameters`.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ReadError(f"{path}: no such truth file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReadError(f"{path}: not a JSON truth file ({exc})") from None
+    if not isinstance(data, dict) or "stairs" not in data or "schema_version" not in data:
+        raise ReadError(f"{path}: not a scan2ifc truth file (needs 'schema_version' and 'stairs')")
+    major = str(data["schema_version"]).split(".")[0]
+    if major != TRUTH_SCHEMA_VERSION.split(".")[0]:
+        raise ReadError(f"{path}: truth schema version {data['schema_version']} is not supported "
+                        f"(this scan2ifc reads {TRUTH_SCHEMA_VERSION})")
+    return data
+
+
+def stairs_from_truth(truth: Mapping[str, Any]) -> tuple[StairParameters, ...]:
+    """The staircases of a truth dictionary as :class:`StairParameters`."""
+    return tuple(s if isinstance(s, StairParameters) else stair_parameters_from_dict(s) for s in truth["stairs"])
