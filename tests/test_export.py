@@ -311,6 +311,14 @@ def test_dynamo_graph_wiring(workbook, tmp_path):
     index_cb = feeding[total_get["Inputs"][1]["Id"]]
     total_index = _eval_code_block(index_cb["Code"], {})[0]
     picks = next(n for n in cbs.values() if [p["Name"] for p in n["Inputs"]] == ["total", "data", "s"])
+    # Dynamo numbers a code block's input ports by first appearance of each free variable,
+    # its output ports by statement: the JSON must agree with that
+    first_seen = []
+    for name in re.findall(r"[A-Za-z_]\w*", re.sub(r"^\s*\w+\s*=", "", picks["Code"], flags=re.M)):
+        if name in ("total", "data", "s") and name not in first_seen:
+            first_seen.append(name)
+    assert first_seen == [p["Name"] for p in picks["Inputs"]]
+    assert len(picks["Outputs"]) == picks["Code"].count(";")
     unit = feeding[picks["Inputs"][2]["Id"]]
     assert unit["InputValue"] == LENGTH_UNITS["mm"]
     values = _eval_code_block(picks["Code"], {"total": rows[total_index], "data": rows, "s": unit["InputValue"]})

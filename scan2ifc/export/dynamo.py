@@ -280,21 +280,23 @@ def build_dynamo_graph(
         NumberType="Double", InputValue=LENGTH_UNITS[length_unit],
     )
     widths = ", ".join(f"data[{i + 1}][{COL['width']}]" for i in range(flights))
+    # statement order fixes the ports: Dynamo numbers a code block's inputs by the first
+    # appearance of each free variable (total, data, s) and its outputs by statement
     code = "\n".join(
         [
             f"risers = Math.Floor(total[{COL['steps']}] + 0.5);",
+            f"runWidths = [{widths}] * s;",
             f"height = total[{COL['height']}] * s;",
             f"treadDepth = total[{COL['tread_width']}] * s;",
             f"baseOffset = total[{COL['base_offset']}] * s;",
             f"topOffset = total[{COL['top_offset']}] * s;",
-            f"runWidths = [{widths}] * s;",
         ]
     )
     picks = g.code_block(code, ["total", "data", "s"], "Stair values from the sheet", 960, 160)
     g.connect(total_row, 0, picks, 0)
     g.connect(importer, 0, picks, 1)
     g.connect(unit, 0, picks, 2)
-    out = {"risers": 0, "height": 1, "tread_depth": 2, "base_offset": 3, "top_offset": 4, "run_widths": 5}
+    out = {"risers": 0, "run_widths": 1, "height": 2, "tread_depth": 3, "base_offset": 4, "top_offset": 5}
     watch = g.node(
         "CoreNodeModels.Watch, CoreNodeModels", "ExtensionNode", "Total height (project unit)", 1380, 520,
         inputs=[("", "Node to show output from", False)], outputs=[("", "Node output")],
