@@ -323,6 +323,8 @@ def run_pipeline(
         if json_path is not None:
             _write_json(json_path, stairs, models, checks, source)
             outputs["json"] = str(json_path)
+        if dyn is not None and xlsx is None:
+            xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
         if xlsx is not None:
             from .export import export_excel
 
@@ -331,7 +333,7 @@ def run_pipeline(
         if dyn is not None:
             from .export import export_dynamo
 
-            export_dynamo(dyn, xlsx or Path(dyn).with_suffix(".xlsx"))
+            export_dynamo(dyn, xlsx)
             outputs["dyn"] = str(dyn)
     result = PipelineResult(
         source=source,

@@ -22,10 +22,10 @@ IDS = REPO / "templates" / "ids" / "scan2ifc_stair.ids"
 SCHEMA = REPO / "scan2ifc" / "schemas" / "check_report.schema.json"
 
 
-def _read(*parts):
+def _read(*parts, **kw):
     from scan2ifc.ifc.read import read_ifc_stairs
 
-    return read_ifc_stairs(shared_file(*parts))
+    return read_ifc_stairs(shared_file(*parts), **kw)
 
 
 @pytest.fixture(scope="module")
@@ -35,12 +35,12 @@ def duplex():
 
 @pytest.fixture(scope="module")
 def office():
-    return _read("web-ifc-tests", "Office_A_20110811.ifc")
+    return _read("web-ifc-tests", "Office_A_20110811.ifc", railings=False)  # Revit railings cost 0.15 s each
 
 
 @pytest.fixture(scope="module")
 def jesse():
-    return _read("bimserver-testfiles", "Jesse.1.ifc")
+    return _read("bimserver-testfiles", "Jesse.1.ifc", railings=False)
 
 
 @pytest.fixture(scope="module")
@@ -125,6 +125,7 @@ def test_jesse(jesse):
         assert statuses(rec, "din18065-housing.going", ["din18065-housing"]) == ["pass"]  # 230 mm is the limit
         assert statuses(rec, "neufert.step_rule", ["neufert"]) == ["pass"]  # 2 x 180 + 230 = 590 mm exactly
         assert statuses(rec, "uk-k.pitch", ["uk-k"]) == ["pass"]
+    assert all(r.parameters.handrail_height.value == pytest.approx(0.9) for r in jesse)  # stated, 900 mm in a mm file
     tops = sorted(round(r.parameters.top_elevation.value, 2) for r in jesse)
     assert tops == [0.0, 0.0, 1.8, 1.8, 3.24]
 
@@ -293,3 +294,41 @@ def test_ids_on_our_ifc(tmp_path):
     spec.validate(model)
     status = {s.name: s.status for s in spec.specifications}
     assert status["Flight dimensions"] is False and status["Stair type and place"] is True
+
+
+def test_revit_feet_attributes_and_missing_psets(tmp_path):
+    """Our IFC made to look like a Revit export (flight attributes in feet), then stripped of its
+    property sets: the reader keeps the values that agree with the geometry and says where it took them."""
+    import ifcopenshell
+    import ifcopenshell.api
+    import ifcopenshell.util.element as ue
+
+    from scan2ifc.ifc.read import read_ifc_stairs
+
+    write_ifc = _write_ifc()
+    path = tmp_path / "ours.ifc"
+    write_ifc([_straight()], path)
+    model = ifcopenshell.open(str(path))
+    (flight,) = model.by_type("IfcStairFlight")
+    flight.RiserHeight = 0.175 / 0.3048
+    flight.TreadLength = 0.28 / 0.3048
+    feet = tmp_path / "feet.ifc"
+    model.write(str(feet))
+    (rec,) = read_ifc_stairs(feet)
+    f = rec.flights[0]
+    assert f.riser_height == pytest.approx(0.175) and f.source == "pset"
+    bad = [r for r in check_rules(rec, []) if r.rule_id == "model.attributes_agree" and r.status == "fail"]
+    assert len(bad) == 2 and all("exporter wrote feet" in r.message for r in bad)
+    # no property sets at all: the geometry decides
+    for el in (flight, model.by_type("IfcStair")[0]):
+        for name, props in ue.get_psets(el).items():
+            ifcopenshell.api.pset.remove_pset(model, product=el, pset=model.by_id(props["id"]))
+    bare = tmp_path / "bare.ifc"
+    model.write(str(bare))
+    (rec,) = read_ifc_stairs(bare)
+    f = rec.flights[0]
+    assert f.sources["riser_height"] == "geometry" and f.sources["going"] == "geometry"
+    assert f.sources["risers"] == "attributes" and f.risers == 16
+    assert f.riser_height == pytest.approx(0.175, abs=1e-4) and f.going == pytest.approx(0.28, abs=1e-4)
+    assert f.width == pytest.approx(1.1, abs=1e-3) and f.sources["width"] == "geometry"
+    assert any("disagrees with the geometry" in n for n in rec.notes)

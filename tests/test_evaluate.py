@@ -86,6 +86,17 @@ def test_shifted_answer_gives_the_shift():
         assert r.actual == pytest.approx(expected)
     text = table.to_text()
     assert "+0.050" in text and "-0.020" in text and "Mean error: 0.027 m" in text
+    assert table.riser_count_errors == () and "Riser counts: 3 of 3 flights right" in text
+
+
+def test_wrong_riser_count_is_reported():
+    truth = u_stair()
+    fl = list(truth.flights)
+    fl[1] = _flight(9, (0.0, -1.0), fl[1].start, 1.15)  # one riser too many
+    table = evaluate([dataclasses.replace(truth, flights=tuple(fl))], [truth])
+    assert table.riser_count_errors == (("U", "b", 8, 9),)
+    assert "U/b 9 extracted, 8 actual" in table.to_text()
+    assert table.to_dict()["risers"][1] == {"stair": "U", "flight": "b", "actual": 8, "extracted": 9}
 
 
 def test_matching_by_position_not_by_order():
@@ -167,6 +178,11 @@ def test_cli_evaluate_json_files(tmp_path, capsys):
     params.write_text(json.dumps({"stairs": [to_dict(truth)]}))
     assert main(["evaluate", str(params), "--truth", str(truth_path)]) == 0
     assert "Mean error: 0.000 m" in capsys.readouterr().out
+    # --max-error: exit 1 above the limit, 0 within it
+    params.write_text(json.dumps([to_dict(shifted(truth, dg=0.015))]))
+    assert main(["evaluate", str(params), "--truth", str(truth_path), "--max-error", "0.004"]) == 1
+    assert main(["evaluate", str(params), "--truth", str(truth_path), "--max-error", "0.006"]) == 0
+    capsys.readouterr()
     # errors are one line and exit 2
     assert main(["evaluate", str(tmp_path / "none.json"), "--truth", str(truth_path)]) == 2
     assert "none.json" in capsys.readouterr().err

@@ -186,6 +186,14 @@ def test_several_stairs_and_validation(tmp_path):
     assert wb.sheetnames[:2] == ["Parameters", "Parameters 2"]
     assert wb["Parameters 2"]["F5"].value == pytest.approx(0.17)
     assert wb["Steps"].max_row == 1 + 36
+    # a model without its measurement: the steps are the design's, the uncertainty only the fit's
+    bare = StairModel(**{**m1.__dict__, "measured": None})
+    export_excel([bare], path)
+    wb = load_workbook(path)
+    steps = list(wb["Steps"].iter_rows(values_only=True))[1:]
+    assert len(steps) == 18 and {r[10] for r in steps} == {"model"}
+    assert all(r[3] == pytest.approx(0.16) and r[8] == 0.0 for r in steps)
+    assert [r[2] for r in list(wb["Uncertainty"].iter_rows(values_only=True))[1:]] == ["residual rms"]
     with pytest.raises(ParameterError):
         export_excel([], tmp_path / "x.xlsx")
     with pytest.raises(ParameterError):

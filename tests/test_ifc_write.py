@@ -195,6 +195,9 @@ def test_template_ifc(tmp_path, name, case):
         assert ps["Scan2Ifc_StairFlight"]["Width"] == pytest.approx(fm.width)
         assert ps["Qto_StairFlightBaseQuantities"]["GrossVolume"] > 0
         assert {r.RepresentationIdentifier for r in e.Representation.Representations} == {"Body", "Axis"}
+    sq = ifcopenshell.util.element.get_psets(stair, qtos_only=True)["Scan2Ifc_StairQuantities"]
+    assert sq["Width"] == pytest.approx(m.flights[0].width)
+    assert sq["TotalRise"] == pytest.approx(m.storey_elevations[-1] - m.storey_elevations[0])
     sc = ifcopenshell.util.element.get_psets(stair)["Pset_StairCommon"]
     assert sc["NumberOfRiser"] == sum(x.risers for x in m.flights) and sc["Status"] == ["EXISTING"]
 
@@ -257,8 +260,10 @@ def test_template_ifc(tmp_path, name, case):
 
 
 # --------------------------------------------------------------------------- whole files
-def test_all_templates_in_one_file_pass_express_rules(tmp_path):
-    models = [_grid_model(n, "far" if i % 2 else "default") for i, n in enumerate(NAMES)]
+def test_templates_in_one_file_pass_express_rules(tmp_path):
+    # every layout once (the right-hand twins differ only in sign; each file above passed the schema check)
+    names = [n for n in NAMES if not n.endswith("_RIGHT") and not n.endswith("RIGHT_LEFT")]
+    models = [_grid_model(n, "far" if i % 2 else "default") for i, n in enumerate(names)]
     # place them side by side, all far from the origin so one map conversion carries them
     models = [
         TEMPLATES[m.template].build(
@@ -270,7 +275,7 @@ def test_all_templates_in_one_file_pass_express_rules(tmp_path):
     write_ifc(models, path, guid_seed="all")
     assert _errors(path, express=True) == []
     f = ifcopenshell.open(str(path))
-    assert len(f.by_type("IfcStair")) == len(NAMES)
+    assert len(f.by_type("IfcStair")) == len(names)
     # distinct storey levels only
     levels = sorted({round(e, 4) for m in models for e in m.storey_elevations})
     assert len(f.by_type("IfcBuildingStorey")) == len(levels)
@@ -394,3 +399,17 @@ def test_bad_arguments():
         build_ifc([m], schema="IFC2X3")
     with pytest.raises(ParameterError, match="checks"):
         build_ifc([m], checks=[[], []])
+
+
+def test_one_riser_flight_still_has_a_body(tmp_path):
+    t = TEMPLATES["TWO_STRAIGHT_RUN_STAIR"]
+    m = t.build({"risers_1": 2, "risers_2": 2}, check=False)
+    from dataclasses import replace
+
+    m = replace(m, flights=(m.flights[0], replace(m.flights[1], risers=1, treads=0)))
+    path = tmp_path / "one.ifc"
+    write_ifc([m], path)
+    assert _errors(path) == []
+    f = ifcopenshell.open(str(path))
+    v, t3 = _mesh(f.by_type("IfcStairFlight")[1], np.zeros(3))
+    assert _closed(v, t3) and _volume(v, t3) > 0

@@ -52,3 +52,19 @@ def test_not_an_e57(tmp_path):
     p.write_bytes(b"ASTM-E57" + b"\x01" * 100)
     with pytest.raises(ReadError, match=r"n\.e57: corrupt E57 file"):
         io.read(p)
+
+
+def test_field_missing_in_one_scan_is_left_out(tmp_path, caplog):
+    path = tmp_path / "mixed.e57"
+    e = pye57.E57(str(path), mode="w")
+    a = np.arange(30, dtype=np.float64).reshape(10, 3)
+    e.write_scan_raw({"cartesianX": a[:, 0], "cartesianY": a[:, 1], "cartesianZ": a[:, 2],
+                      "intensity": np.ones(10, dtype=np.float32)})
+    e.write_scan_raw({"cartesianX": a[:, 0], "cartesianY": a[:, 1], "cartesianZ": a[:, 2] + 100})
+    e.close()
+    with caplog.at_level("WARNING", logger="scan2ifc"):
+        cloud = io.read(path)
+    assert len(cloud) == 20
+    assert set(cloud.attributes) == {"scan_index"}
+    assert "intensity only in some scans" in caplog.text
+    assert io.info(path).fields == ("scan_index",)

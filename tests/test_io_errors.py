@@ -57,7 +57,7 @@ def bad_files(tmp_path):
     (tmp_path / "words.xyz").write_text("1 2 3\n4 5 6\n7 8 nine\n")
     cases.append((tmp_path / "words.xyz", "line 3: not a row of 3 numbers"))
     (tmp_path / "allnan.xyz").write_text("nan 1 2\n3 inf 4\n")
-    cases.append((tmp_path / "allnan.xyz", "none of its 2 points has valid (finite) coordinates"))
+    cases.append((tmp_path / "allnan.xyz", "none of its 2 points is valid (all are NaN or infinite)"))
     (tmp_path / "trunc.pcd").write_bytes(
         b"VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 9\nHEIGHT 1\nPOINTS 9\nDATA binary\n" + b"\0" * 20
     )
@@ -187,8 +187,9 @@ def test_pipeline_stops_at_bad_input_without_output(tmp_path, capsys):
     n = 100_000
     big = tmp_path / "big.ply"
     big.write_bytes(_ply_header(n) + np.zeros(3 * n, dtype="<f4").tobytes())
+    (tmp_path / "bad").mkdir()
     cases = [(big, ["--max-memory", "1M"], "over the memory budget")]
-    cases += [(p, [], problem) for p, problem in bad_files(tmp_path / "bad")] if (tmp_path / "bad").mkdir() is None else []
+    cases += [(p, [], problem) for p, problem in bad_files(tmp_path / "bad")]
     for path, extra, problem in cases:
         out = tmp_path / "stair.ifc"
         rc = main([str(path), "-o", str(out), *extra])

@@ -96,3 +96,14 @@ def test_no_end_header(tmp_path):
     p.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\n")
     with pytest.raises(ReadError, match="no 'end_header' line"):
         io.read(p)
+
+
+def test_packed_rgb_property(tmp_path):
+    """Some PLY writers (PCL's pcl_io among them) store colour as one packed 'rgb' value."""
+    v = np.array([(1.0, 2.0, 3.0, 0xFF102030), (4.0, 5.0, 6.0, 0x00FFFE01)],
+                 dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
+    header = ["format binary_little_endian 1.0", "element vertex 2", "property float x", "property float y",
+              "property float z", "property uint rgb"]
+    cloud = io.read(_ply(tmp_path / "p.ply", header, v.tobytes()))
+    np.testing.assert_array_equal(cloud.rgb, [[0x10, 0x20, 0x30], [255, 254, 1]])
+    assert set(cloud.attributes) == {"rgb"}

@@ -12,7 +12,7 @@ from scan2ifc.types import PointCloud
 ORIGIN = np.array([512_345.678, 5_403_210.987, 312.5])
 
 
-def make_cloud(n=500, seed=0, attrs=("rgb", "intensity", "normals", "label", "roughness")):
+def make_cloud(n=500, seed=0, attrs=("rgb", "intensity", "normals", "label", "roughness", "gps_time")):
     rng = np.random.default_rng(seed)
     xyz = ORIGIN + rng.random((n, 3)) * [12.0, 8.0, 3.0]
     normals = rng.normal(size=(n, 3))
@@ -23,9 +23,12 @@ def make_cloud(n=500, seed=0, attrs=("rgb", "intensity", "normals", "label", "ro
         "normals": normals.astype(np.float32),
         "label": rng.choice([11, 22, 33, 44, 55, 66, 77], n).astype(np.int32),
         "roughness": rng.random(n).astype(np.float32),
+        "gps_time": 3.1e8 + rng.random(n) * 1e3,  # float64 that float32 or 9 digits would round
     }
     return PointCloud(xyz, {k: all_attrs[k] for k in attrs}, source="test")
 
+
+TEXT = (".xyz", ".txt", ".asc", ".csv", ".pts")
 
 # (file name, write options, xyz tolerance in m, attributes the format keeps)
 CASES = [
@@ -60,6 +63,8 @@ def test_round_trip(tmp_path, name, opts, tol, kept):
         got, want = back.attributes[k], cloud.attributes[k]
         assert got.shape == want.shape, k
         if want.dtype.kind == "f":
+            if path.suffix not in TEXT:  # text has no types: other scalars come back float64
+                assert got.dtype == want.dtype, k
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-6, err_msg=k)
         else:
             np.testing.assert_array_equal(got, want, err_msg=k)
@@ -129,3 +134,32 @@ def test_registry_lists_every_format():
     for ext in (".ply", ".xyz", ".txt", ".csv", ".pts", ".asc", ".las", ".laz", ".e57", ".pcd"):
         assert ext in exts
     assert io.formats()[".laz"].name == "LAS"
+
+
+@pytest.mark.parametrize("encoding", ["binary", "ascii", "binary_compressed"])
+def test_written_pcd_reads_in_pypcd4(tmp_path, encoding):
+    """Our PCD files through an independent reader (small coordinates: float32 x y z, as PCL expects)."""
+    import pypcd4
+
+    cloud = make_cloud(n=300, attrs=("rgb",)).with_xyz(make_cloud(n=300).xyz - ORIGIN)
+    io.write(cloud, tmp_path / "o.pcd", encoding=encoding)
+    pc = pypcd4.PointCloud.from_path(str(tmp_path / "o.pcd"))
+    assert pc.fields[:4] == ("x", "y", "z", "rgb")
+    arr = pc.numpy(("x", "y", "z"))
+    np.testing.assert_allclose(arr, cloud.xyz, atol=1e-6, rtol=0)
+    rgb = pc.numpy(("rgb",))[:, 0].astype(np.float32).view(np.uint32)
+    np.testing.assert_array_equal((rgb >> 16) & 255, cloud.rgb[:, 0])
+    np.testing.assert_array_equal(rgb & 255, cloud.rgb[:, 2])
+
+
+@pytest.mark.parametrize("fmt", ["binary_little_endian", "binary_big_endian", "ascii"])
+def test_written_ply_reads_in_plyfile(tmp_path, fmt):
+    import plyfile
+
+    cloud = make_cloud(n=100)
+    io.write(cloud, tmp_path / "o.ply", format=fmt)
+    v = plyfile.PlyData.read(str(tmp_path / "o.ply"))["vertex"].data
+    np.testing.assert_array_equal(np.stack([v["x"], v["y"], v["z"]], axis=1), cloud.xyz)
+    np.testing.assert_array_equal(v["label"], cloud.labels)
+    np.testing.assert_array_equal(v["red"], cloud.rgb[:, 0])
+    np.testing.assert_array_equal(v["nz"], cloud.normals[:, 2])

@@ -163,6 +163,27 @@ def test_truth_follows_the_flight_convention(kind):
             assert cross == pytest.approx(-1.0)
 
 
+@pytest.mark.parametrize("kind", ["straight", "quarter_turn", "half_turn"])
+def test_handrail_at_the_stated_height_above_the_nosing_line(kind):
+    scene = build_scene(kind, "left", seed=8, open_risers=False)
+    (stair,) = scene.stairs
+    rs = _caster(scene)
+    side = 1.0 if stair.turn == "left" else -1.0  # the railing is on the inner (turn) side; straight: right
+    hr = stair.handrail_height.value
+    assert 0.9 <= hr <= 1.1
+    for f in stair.flights:
+        s, d, n = _frame(f)
+        # nosing of tread i + 1 at (sum(goings[:i]), start.z + sum(riser_heights[:i + 1]))
+        pitch = (f.end[2] - s[2] - f.riser_heights[0] - f.riser_heights[-1]) / sum(f.goings[:-1])
+        along = 0.5 * sum(f.goings[:-1])
+        nosing_z = s[2] + f.riser_heights[0] + along * pitch  # the line through the nosings
+        p = s[:2] + d * along + n * side * (f.width.value / 2 - 0.05)
+        hz, tri = _down(rs, scene, p[None], np.array([nosing_z + hr + 0.3]))
+        assert scene.triangle_label[tri[0]] == Label.RAILING
+        top = hz[0] - nosing_z
+        assert hr < top < hr + 0.045  # the rail's top face, half its 45 mm section above its axis
+
+
 def test_two_quarter_turn_runs_like_tum_f0():
     scene = build_scene("two_quarter_turn", "right", seed=2, rotation=0.0, offset=(0, 0, 0))
     dirs = [tuple(np.round(f.direction, 9)) for f in scene.stairs[0].flights]
@@ -243,6 +264,24 @@ def test_occluded_surfaces_get_no_points():
     assert np.count_nonzero(behind) == 0
 
 
+def test_scan_mesh_scans_any_mesh_with_stations_around_it():
+    from scan2ifc.synth import stations_around
+
+    # a bare stair of 5 boxes, as it might come out of an IFC model, far from the origin
+    base = np.array([3.2e5, 5.1e6, 412.0])
+    boxes = [(base + (0.28 * i, 0, 0), base + (0.28 * i + 0.28, 1.1, 0.17 * (i + 1)), Label.STAIR) for i in range(5)]
+    v, t, lab, ins = _box_mesh(boxes)
+    ins[:] = 3
+    st = stations_around(v, count=3)
+    assert st.shape == (6, 3)
+    assert np.all(st[:3, 2] == pytest.approx(base[2] + 1.5))
+    cloud = scan_mesh(v, t, lab, ins, st, n_points=5_000, seed=2, outliers=0.0, mixed_pixels=0.0, noise=0.001)
+    assert 4_000 < len(cloud) <= 5_000
+    assert np.all(cloud.attributes["label"] == Label.STAIR) and np.all(cloud.attributes["instance"] == 3)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    assert np.all(cloud.xyz > lo - 0.02) and np.all(cloud.xyz < hi + 0.02)
+
+
 def test_density_falls_with_range_and_the_tripod_hole():
     floor = ((-30, -30, -0.2), (30, 30, 0.0), Label.FLOOR)
     v, t, lab, ins = _box_mesh([floor])
@@ -299,6 +338,18 @@ def test_mobile_and_rgbd_modes():
     r = np.linalg.norm(rgbd.cloud.xyz - cam, axis=1)
     assert r.max() < 5.3 and len(rgbd.cloud) > 5_000
     assert np.count_nonzero(rgbd.cloud.attributes["label"] == Label.STAIR) > 500
+
+
+def test_rgbd_sensor_frame_is_not_levelled_and_the_pose_links_it_to_the_truth():
+    world = simulate("straight", seed=5, n_points=15_000, mode="rgbd")
+    raw = simulate("straight", seed=5, n_points=15_000, mode="rgbd", frame="sensor")
+    pose = np.asarray(raw.truth["scene"]["sensor_pose"])
+    np.testing.assert_allclose(pose, world.truth["scene"]["sensor_pose"])
+    R, p = pose[:3, :3], pose[:3, 3]
+    assert R[2, 2] < -0.1  # looking down at the stair
+    assert abs(R[2, 0]) > 1e-3  # rolled: the camera's x axis is not horizontal
+    np.testing.assert_allclose(p + raw.cloud.xyz @ R.T, world.cloud.xyz, atol=1e-6)
+    assert np.all(raw.cloud.xyz[:, 2] > 0.3)  # in front of the camera (z forward)
 
 
 def test_truth_file_round_trip_and_schema(tmp_path):

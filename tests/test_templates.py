@@ -370,3 +370,36 @@ def test_models_match_the_json_schema():
     bad = to_dict(models[0])
     bad["flights"][0]["riser_height"] = -0.1
     assert list(val.iter_errors(bad))
+
+
+def test_thesis_table_9_tum_f0():
+    """The thesis's TUM-F0 values (Table 9): 9 + 16 + 5 steps, storey height 4.625618 m.
+
+    The equational constraint gives every riser 4.625618 / 30 = 0.154187 m, the
+    figure the thesis reports (section 4.3); runs +x, -y, -x are two right quarter turns.
+    """
+    widths = (1.9139509, 1.8632183, 1.9070921)
+    goings = (0.309852918, 0.301437526, 0.299777508)
+    heights = (1.3795312, 2.4858317, 0.7602551)
+    steps = (9, 16, 5)
+    dirs = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0))
+    flights, z, p = [], 0.0, np.zeros(2)
+    for k in range(3):
+        d = np.asarray(dirs[k])
+        f = _flight((p[0], p[1], z), d, steps[k], heights[k] / steps[k], goings[k], widths[k])
+        flights.append(f)
+        z += heights[k]
+        if k < 2:
+            w = widths[k + 1]
+            nd = np.asarray(dirs[k + 1])
+            p = np.asarray(f.end[:2]) + d * w / 2 + nd * w / 2
+    params = StairParameters(tuple(flights), bottom_elevation=Measured(0.0, 0.005, 100),
+                             top_elevation=Measured(4.625618, 0.005, 100), name="TUM-F0")
+    m = fit_template(params)
+    assert m.template == "TWO_QUARTER_TURN_STAIR_RIGHT"
+    assert sum(f.risers for f in m.flights) == 30
+    assert m.flights[0].riser_height == pytest.approx(0.154187266, abs=1e-8)
+    assert m.flights[0].going == pytest.approx(np.mean(goings), abs=0.01)
+    assert m.flights[0].width == pytest.approx(np.mean(widths), abs=0.03)
+    assert m.residuals["riser_height_rms"] == pytest.approx(
+        np.sqrt(np.mean(np.concatenate([np.full(n, hh / n - 0.154187266) for n, hh in zip(steps, heights)]) ** 2)))

@@ -21,6 +21,8 @@ def add_arguments(parser) -> None:
                         help="coverage factor k: indeterminate when value +- k sigma straddles a limit (default 2)")
     parser.add_argument("--no-constraints", action="store_true", help="skip the model's own constraints")
     parser.add_argument("--all", action="store_true", help="list every result, not only the failures")
+    parser.add_argument("--no-railings", action="store_true",
+                        help="IFC: take the railings' stated heights without measuring their geometry (faster)")
 
 
 def run(args) -> int:
@@ -29,7 +31,7 @@ def run(args) -> int:
     from ..rules.files import check_file
 
     checks, report = check_file(args.file, args.code or DEFAULT_CODES, coverage=args.coverage,
-                                constraints=not args.no_constraints)
+                                constraints=not args.no_constraints, railings=not args.no_railings)
     for c in checks:
         flights = "; ".join(f"{f['risers']} x {f['riser_height'] * 1000:.1f} mm, going {f['going'] * 1000:.0f} mm, "
                             f"width {f['width'] * 1000:.0f} mm ({f['source']})" for f in c.flights)

@@ -48,7 +48,7 @@ from .excel import COL, flight_count, read_parameter_sheet
 
 log = logging.getLogger(__name__)
 
-DYNAMO_VERSION = "2.12.0.5650"
+DYNAMO_VERSION = "2.12.0.4556"
 _NS = uuid.UUID("5a2f6c1e-94d0-4f7e-8a43-2b7f1c0d9e61")
 
 #: Revit parameter names the graph writes

@@ -519,10 +519,7 @@ def _storey_levels(f, scale: float) -> list[float]:
 def _parts(element) -> list:
     import ifcopenshell.util.element as ue
 
-    out = []
-    for sub in ue.get_decomposition(element) or []:
-        out.append(sub)
-    return out
+    return list(ue.get_decomposition(element) or [])
 
 
 def _stair_type(el, schema: str) -> str:
@@ -533,7 +530,8 @@ def _stair_type(el, schema: str) -> str:
     return "NOTDEFINED"
 
 
-def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True) -> list[StairRecord]:
+def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings: bool = True,
+                    headroom: bool = False) -> list[StairRecord]:
     """Read every staircase of an IFC4 / IFC2X3 file.
 
     Parameters
@@ -541,6 +539,15 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True) -> list[S
     path : path of the ``.ifc`` file.
     geometry : measure the stair bodies (default). Without it only the file's
         stated values are read (no cross-check, no per-step values).
+    railings : also tessellate the stair's railings to measure the handrail's
+        height above the pitch line and confirm ``Pset_RailingCommon.Height``
+        (about 0.15 s per Revit railing with balusters). Without it the stated
+        heights of the railings the stair aggregates are used as they are.
+    headroom : also measure each flight's headroom: the vertical clearance from
+        its pitch line (the nosings) to the undersides of the slabs, beams,
+        coverings, roofs, members and other stairs above it. This tessellates
+        those elements of the whole model once (0.3 to 2 s for the public
+        samples), so it is off by default.
 
     Returns
     -------
@@ -574,6 +581,7 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True) -> list[S
     loose = [r for r in f.by_type("IfcRailing")
              if not (ue.get_aggregate(r) is not None and ue.get_aggregate(r).is_a("IfcStair"))]
     rail_cache: dict = {}
+    undersides = _undersides(f, settings) if geometry and headroom else None
     records = []
     for top in stairs + lone:
         parts = _parts(top) if top.is_a("IfcStair") else []
@@ -596,12 +604,114 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True) -> list[S
                     box = (lo, hi) if box is None else (np.minimum(box[0], lo), np.maximum(box[1], hi))
             gflights, glandings = _geometry_flights(faces, storeys)
         own = [p for p in parts if p.is_a("IfcRailing")]
-        rails = _railings(f, own, settings, scale, box, rail_cache, geometry, own=True)
-        if not rails and geometry and box is not None:
+        rails = _railings(f, own, settings, scale, box, rail_cache, geometry and railings, own=True)
+        if not rails and geometry and railings and box is not None:
             # free-standing railings count only where their geometry follows a flight (see _record)
             rails = _railings(f, loose, settings, scale, box, rail_cache, geometry, own=False)
-        records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails))
+        above = None
+        if undersides is not None and box is not None:
+            mine = {top.id()} | {p.id() for p in parts}
+            near = [t for i, t in undersides.items() if i not in mine and len(t)]
+            above = np.concatenate(near) if near else np.zeros((0, 3, 3))
+        records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails, above))
     return records
+
+
+#: classes whose undersides can limit a stair's headroom
+_OBSTACLES = ("IfcSlab", "IfcBeam", "IfcCovering", "IfcRoof", "IfcStair", "IfcStairFlight", "IfcRamp",
+              "IfcRampFlight", "IfcMember", "IfcPlate")
+
+
+def _undersides(f, settings) -> dict[int, np.ndarray]:
+    """Downward-facing triangles (world, metres) of every element that can be above a stair, by entity id."""
+    import ifcopenshell.geom
+
+    seen, els = set(), []
+    for cls in _OBSTACLES:
+        try:
+            found = f.by_type(cls)
+        except RuntimeError:  # a class the schema lacks
+            continue
+        for e in found:
+            if e.id() not in seen and e.Representation is not None:
+                seen.add(e.id())
+                els.append(e)
+    out: dict[int, np.ndarray] = {}
+    if not els:
+        return out
+    try:
+        it = ifcopenshell.geom.iterator(settings, f, 1, include=els)
+        ok = it.initialize()
+    except Exception as exc:  # no headroom rather than no stairs
+        log.info("headroom: the geometry iterator failed (%s)", exc)
+        return out
+    while ok:
+        shape = it.get()
+        g = shape.geometry
+        v = np.asarray(g.verts, dtype=np.float64).reshape(-1, 3)
+        fc = np.asarray(g.faces, dtype=np.int64).reshape(-1, 3)
+        if len(fc):
+            tris = v[fc]
+            nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+            norm = np.linalg.norm(nrm, axis=1)
+            down = (norm > 2e-6) & (nrm[:, 2] < -0.3 * np.maximum(norm, 1e-300))
+            out[int(shape.id)] = tris[down]
+        ok = it.next()
+    return out
+
+
+def _headroom(fl: Flight, tris: np.ndarray, *, step: float = 0.05, edge: float = 0.1,
+              min_gap: float = 0.05) -> tuple[float, int] | None:
+    """Smallest vertical clearance above a straight flight's pitch line.
+
+    The pitch line joins the nosings (riser ``k``'s top front edge, at plan
+    distance ``sum(goings[:k])`` and height ``sum(riser_heights[:k + 1])``, up
+    to the arrival edge). It is sampled every ``step`` metres along the flight
+    on the centre line and ``edge`` metres inside either side; above each
+    sample the lowest underside higher than ``min_gap`` counts. Returns
+    (clearance, samples with something above) or None when nothing is above.
+    """
+    if fl.winder or fl.treads < 1 or not len(tris) or fl.width.value <= 0:
+        return None
+    d = np.asarray(fl.direction, float)
+    d = d / (np.linalg.norm(d) or 1.0)
+    n = np.array([-d[1], d[0]])
+    goings = np.asarray(fl.goings, float)
+    heights = np.asarray(fl.riser_heights, float)
+    if len(goings) != fl.treads or len(heights) != fl.risers:
+        return None
+    s_k = np.concatenate([[0.0], np.cumsum(goings)])
+    z_k = fl.start[2] + np.cumsum(heights)[: len(s_k)]
+    if len(z_k) < len(s_k):
+        return None
+    s = np.arange(0.0, s_k[-1] + 1e-9, step)
+    half = max(fl.width.value / 2 - edge, 0.0)
+    t = np.array([-half, 0.0, half])
+    p0 = np.asarray(fl.start[:2], float)
+    pts = (p0 + s[:, None, None] * d + t[None, :, None] * n).reshape(-1, 2)
+    zp = np.repeat(np.interp(s, s_k, z_k), len(t))
+    # only triangles over the flight's plan box and above its lowest nosing
+    lo, hi = pts.min(0) - 0.01, pts.max(0) + 0.01
+    xy = tris[:, :, :2]
+    keep = ((xy.max(1) >= lo).all(1) & (xy.min(1) <= hi).all(1) & (tris[:, :, 2].max(1) > zp.min() + min_gap))
+    tris = tris[keep]
+    if not len(tris):
+        return None
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    v0, v1 = b[:, :2] - a[:, :2], c[:, :2] - a[:, :2]
+    det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    ok = np.abs(det) > 1e-12
+    a, b, c, v0, v1, det = a[ok], b[ok], c[ok], v0[ok], v1[ok], det[ok]
+    w = pts[:, None, :] - a[None, :, :2]  # (m, T, 2)
+    u = (w[..., 0] * v1[:, 1] - w[..., 1] * v1[:, 0]) / det
+    v = (v0[:, 0] * w[..., 1] - v0[:, 1] * w[..., 0]) / det
+    inside = (u >= -1e-9) & (v >= -1e-9) & (u + v <= 1 + 1e-9)
+    z = a[:, 2] + u * (b[:, 2] - a[:, 2]) + v * (c[:, 2] - a[:, 2])
+    gap = np.where(inside & (z > zp[:, None] + min_gap), z - zp[:, None], np.inf).min(axis=1)
+    hit = np.isfinite(gap)
+    if not np.any(hit):
+        return None
+    return float(gap[hit].min()), int(hit.sum())
 
 
 def _railings(f, candidates, settings, scale, box, cache, geometry, *, own: bool) -> list[tuple]:
@@ -668,7 +778,7 @@ def _rail_height(tris: np.ndarray, fl: Flight, *, bin_size: float = 0.1) -> tupl
     return float(np.median(tops)), len(tops)
 
 
-def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=()) -> StairRecord:
+def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), above=None) -> StairRecord:
     stair_el = top if top.is_a("IfcStair") else None
     notes = []
     # pair geometric flights with flight elements: by the element the treads came from
@@ -775,6 +885,15 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
             value = geo if geo is not None else (Measured(stated) if stated is not None else None)
         if value is not None and (handrail is None or value.value < handrail.value):
             handrail = value  # the lowest rail: the one a minimum height binds
+    if above is not None:
+        clear = [(k, _headroom(fl, above)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
+        clear = [(k, c) for k, c in clear if c is not None]
+        if clear:
+            k, (value, support) = min(clear, key=lambda kc: kc[1][0])
+            if headroom is not None:
+                agreements.append(Agreement(k, "headroom", "Pset_StairFlightCommon.Headroom", headroom.value, value))
+            if headroom is None or abs(headroom.value - value) > 0.05:
+                headroom = Measured(value, 0.0, support=support)
     has_geom = any(gf is not None for _, gf in pairs)
     bottom = Measured(flights[0].start[2]) if flights and has_geom else Measured(0.0)
     topz = Measured(flights[-1].end[2]) if flights and has_geom else Measured(0.0)

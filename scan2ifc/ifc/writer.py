@@ -31,8 +31,9 @@ What goes into the file (IFC4 by default, IFC4X3 on request):
   ``Qto_RailingBaseQuantities``).
 
   IFC has no standard *width* of a stair or flight, so we carry it twice: as an
-  ``IfcQuantityLength`` "Width" in our quantity set ``Scan2Ifc_StairFlightQuantities``
-  (beside Length/Rise/Run), and as "Width" in our property set
+  ``IfcQuantityLength`` "Width" in our quantity sets ``Scan2Ifc_StairFlightQuantities``
+  (beside Run and Rise) and ``Scan2Ifc_StairQuantities`` (beside TotalRise,
+  WalkingLineLength, GrossVolume), and as "Width" in our property sets
   ``Scan2Ifc_StairFlight`` / ``Scan2Ifc_Stair`` (which also hold the template,
   turn and going). Measurement quality goes in ``Scan2Ifc_MeasurementQuality``
   (per measured parameter ``<Name>Value``, ``<Name>Uncertainty``,
@@ -69,7 +70,7 @@ import ifcopenshell.api.unit
 import ifcopenshell.guid
 
 from ..atomic import atomic_path
-from ..errors import ParameterError, WriteError, check_param
+from ..errors import WriteError, check_param
 from ..stairs.templates import IFC_STAIR_TYPES, left_of, winder_geometry
 from ..types import FlightModel, LandingModel, Measured, StairModel
 
@@ -523,6 +524,11 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
         "NosingLength": _f(straight[0].nosing), "WaistThickness": _f(straight[0].waist),
     })
     bottom, top = m.storey_elevations[0], m.storey_elevations[-1]
+    # along the flights' walking lines (a winder's going is its walking-line going); landings excluded
+    walking = sum(fl.treads * fl.going for fl in m.flights)
+    b.typed_qto(stair, "Scan2Ifc_StairQuantities",
+                lengths=[("Width", straight[0].width), ("TotalRise", top - bottom), ("WalkingLineLength", walking)],
+                volumes=[("GrossVolume", float(sum(volumes)))])
     b.pset(stair, "Scan2Ifc_Stair", {
         "Template": m.template, "StairType": m.stair_type, "TurnDirection": m.turn,
         "Width": _f(straight[0].width), "Going": _f(straight[0].going),
@@ -596,6 +602,16 @@ def _measured_props(name: str, meas: Measured | None) -> dict[str, Any]:
 
 def _flight_geometry(b: _Builder, m: StairModel, k: int, fl: FlightModel, ent, body_ctx, axis_ctx) -> float:
     """Body and Axis of flight ``k`` in its own placement; returns the body volume (m3)."""
+    if not fl.winder and fl.treads == 0:
+        # a one-riser flight: its only tread is the landing or floor above; draw the riser as
+        # a block one nosing-free step deep so the flight still has a body
+        depth = min(fl.going, 0.3) if fl.going > 0 else 0.25
+        prof = np.array([(0.0, 0.0), (depth, 0.0), (depth, fl.riser_height), (0.0, fl.riser_height)])
+        solid = b.extrusion(b.profile(prof), fl.width, location=(0.0, fl.width / 2, 0.0),
+                            axis=(0.0, -1.0, 0.0), ref=(1.0, 0.0, 0.0))
+        axis = b.shape(axis_ctx, "Axis", "Curve2D", [b.polyline([(0.0, 0.0), (depth, 0.0)])])
+        b.assign(ent, b.shape(body_ctx, "Body", "SweptSolid", [solid]), axis)
+        return depth * fl.riser_height * fl.width
     if not fl.winder:
         prof = flight_profile(fl)
         # profile in the (u, v) = (along, up) plane; extruded from y = +w/2 towards -y over the width

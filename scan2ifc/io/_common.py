@@ -68,7 +68,7 @@ class FieldPlan:
 
     coords : the three field names holding x, y, z.
     attributes : ``[(attribute name, (field names...), kind)]``; kind is one of
-        ``rgb``, ``normals``, ``scalar``.
+        ``rgb``, ``packed`` (one packed colour field), ``normals``, ``scalar``.
     """
 
     coords: tuple[str, str, str]
@@ -114,6 +114,13 @@ def plan_fields(names: Sequence[str], path="", skip: Sequence[str] = ()) -> Fiel
                 used.update(src)
                 taken.add(attr)
                 break
+    if "rgb" not in taken:  # PCL's (and some PLY writers') packed colour: one 0xAARRGGBB field
+        for key in ("rgb", "rgba"):
+            if key in low:
+                attrs.append(("rgb", (low[key],), "packed"))
+                used.add(low[key])
+                taken.add("rgb")
+                break
     for n in names:
         if n in used:
             continue
@@ -153,6 +160,15 @@ def to_rgb8(channels: Sequence[np.ndarray]) -> np.ndarray:
     return np.clip(rgb, 0, 255).astype(np.uint8)
 
 
+def unpack_rgb(values: np.ndarray) -> np.ndarray:
+    """(n, 3) uint8 from packed colour (a float32 or uint32 holding the bits 0xAARRGGBB)."""
+    v = np.ascontiguousarray(values)
+    if v.dtype.kind == "f":
+        v = v.astype(np.float32).view(np.uint32)
+    v = v.astype(np.uint32)
+    return np.stack([(v >> 16) & 255, (v >> 8) & 255, v & 255], axis=1).astype(np.uint8)
+
+
 def convert_scalar(attr: str, values: np.ndarray) -> np.ndarray:
     """A scalar field in its conventional dtype (``intensity`` float32, ``label`` int32, ...)."""
     key = attr.lower()
@@ -185,6 +201,8 @@ def assemble_attributes(plan: FieldPlan, get: Callable[[str], np.ndarray]) -> di
     for attr, src, kind in plan.attributes:
         if kind == "rgb":
             attrs[attr] = to_rgb8([get(s) for s in src])
+        elif kind == "packed":
+            attrs[attr] = unpack_rgb(get(src[0]))
         elif kind == "normals":
             attrs[attr] = np.stack([np.asarray(get(s), dtype=np.float32) for s in src], axis=1)
         else:
@@ -288,7 +306,7 @@ def attribute_bytes(plan: FieldPlan) -> int:
     """Bytes per point of the arrays :func:`assemble` makes (xyz included)."""
     per = 24
     for _, src, kind in plan.attributes:
-        per += 3 if kind == "rgb" else 12 if kind == "normals" else 8
+        per += 3 if kind in ("rgb", "packed") else 12 if kind == "normals" else 8
     return per
 
 
@@ -349,7 +367,8 @@ def finish(
     ok = valid_mask(xyz, organised)
     bad = 0 if ok is None else n - int(ok.sum())
     if bad == n:
-        raise ReadError(f"{path}: none of its {n:,} points has valid (finite) coordinates")
+        what = "NaN, infinite or 0, 0, 0 (organised cloud)" if organised else "NaN or infinite"
+        raise ReadError(f"{path}: none of its {n:,} points is valid (all are {what})")
     if bad:
         if organised:
             log.info("%s: dropped %d invalid points of the organised cloud (NaN or 0,0,0)", path, bad)

@@ -184,7 +184,8 @@ def info(path, sample_size: int = 200_000, seed: int = 0, **opts) -> CloudInfo:
     if total == 0:
         raise ReadError(f"{path}: the file holds no points")
     if valid == 0:
-        raise ReadError(f"{path}: none of its {total:,} points has valid (finite) coordinates")
+        what = "NaN, infinite or 0, 0, 0 (organised cloud)" if s.organised else "NaN or infinite"
+        raise ReadError(f"{path}: none of its {total:,} points is valid (all are {what})")
     density, spacing = surface_density(keep_xyz, fraction=len(keep_xyz) / valid, seed=seed)
     point_count = total  # counted, not what a header claims
     offset = _common.local_origin(np.stack([lo, hi]))

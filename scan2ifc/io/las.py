@@ -223,4 +223,7 @@ def write(cloud: PointCloud, path, scale: float | None = None, offset=None) -> N
         las.classification = np.clip(cloud.attributes["classification"], 0, 255).astype(np.uint8)
     for name, values in cols:
         las[name] = values.astype(las[name].dtype) if name in standard else values
-    las.write(str(path))
+    try:
+        las.write(str(path))
+    except laspy.errors.LaspyException as exc:  # e.g. no LAZ backend installed
+        raise ValueError(f"laspy could not write it: {exc} (LAZ needs: pip install lazrs)") from None

@@ -1,7 +1,7 @@
 """PCD v0.7 (Point Cloud Library): ascii, binary and binary_compressed.
 
 The header is parsed here and the data read with numpy (binary data in
-chunks, ascii with pandas); binary_compressed needs LZF, from the ``python-lzf``
+chunks, ascii with pandas); binary_compressed needs LZF, from the ``python-neo-lzf``
 package that pypcd4 depends on. Packed ``rgb``/``rgba`` fields (a float or
 uint32 holding 0xAARRGGBB) become ``rgb``; ``normal_x/y/z`` become
 ``normals``. Organised clouds (HEIGHT > 1, a depth camera's pixel grid) mark
@@ -92,24 +92,13 @@ def _read_header(path) -> _Header:
     return _Header(fields, sizes, types, counts, width, height, viewpoint, points, data, pos, lineno)
 
 
-def _unpack_rgb(values: np.ndarray) -> np.ndarray:
-    """(n, 3) uint8 from PCL's packed colour (float32 or uint32 bit pattern 0xAARRGGBB)."""
-    v = np.ascontiguousarray(values)
-    if v.dtype.kind == "f":
-        v = v.astype(np.float32).view(np.uint32)
-    v = v.astype(np.uint32)
-    return np.stack([(v >> 16) & 255, (v >> 8) & 255, v & 255], axis=1).astype(np.uint8)
-
-
 class _Layout:
     def __init__(self, path):
         self.path = path
         self.h = _read_header(path)
         self.dtype = self.h.dtype()
         self.n = self.h.points
-        self.packed = [f for f in self.h.fields if f.lower() in ("rgb", "rgba")]
-        skip = self.packed + [f for f in self.h.fields if f == "_"]
-        self.plan = _common.plan_fields(self.h.fields, path, skip=skip)
+        self.plan = _common.plan_fields(self.h.fields, path, skip=["_"])
         self.organised = self.h.height > 1
         if self.h.data == "binary":
             need = self.h.length + self.n * self.dtype.itemsize
@@ -122,10 +111,10 @@ class _Layout:
 
     @property
     def names(self) -> tuple:
-        return (("rgb",) if self.packed else ()) + self.plan.names
+        return self.plan.names
 
     def blocks(self, chunk=_common.CHUNK_POINTS):
-        """Structured arrays (binary, compressed) or DataFrames (ascii) of points."""
+        """Structured arrays of points (binary: in chunks; compressed and ascii: all at once)."""
         h = self.h
         if h.data == "binary":
             with open(self.path, "rb") as f:
@@ -148,7 +137,7 @@ class _Layout:
             import lzf
         except ImportError:
             raise ReadError(
-                f"{self.path}: binary_compressed PCD needs the python-lzf package (pip install python-lzf)"
+                f"{self.path}: binary_compressed PCD needs the lzf module (pip install python-neo-lzf)"
             ) from None
         with open(self.path, "rb") as f:
             f.seek(self.h.length)
@@ -209,10 +198,7 @@ class _Layout:
         return out
 
     def convert(self, block) -> tuple[np.ndarray, dict]:
-        xyz, attrs = _common.assemble(self.plan, lambda name: block[name])
-        if self.packed:
-            attrs = {"rgb": _unpack_rgb(block[self.packed[0]]), **attrs}
-        return xyz, attrs
+        return _common.assemble(self.plan, lambda name: block[name])
 
 
 def read(path, max_memory_bytes=None) -> PointCloud:
@@ -322,11 +308,16 @@ def write(cloud: PointCloud, path, encoding: str = "binary") -> None:
                     rec[c] = v[start:stop]
                 rec.tofile(f)
         else:
-            import lzf
+            try:
+                import lzf
+            except ImportError:
+                raise ValueError("binary_compressed PCD needs the lzf module (pip install python-neo-lzf)") from None
 
+            # column-major, as PCL reads it
             raw = b"".join(np.ascontiguousarray(v.astype(dtype.fields[c][0])).tobytes() for c, v in cols)
-            comp = lzf.compress(raw) if raw else b""
-            if comp is None:  # incompressible: LZF gives up; store with the same framing anyway
+            # room for LZF's worst case (incompressible data grows by about 1/32)
+            comp = lzf.compress(raw, len(raw) + len(raw) // 16 + 64) if raw else b""
+            if comp is None:
                 raise ValueError("LZF could not compress the data; write binary instead")
             f.write(struct.pack("<II", len(comp), len(raw)))
             f.write(comp)

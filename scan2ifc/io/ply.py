@@ -170,7 +170,7 @@ class _Layout:
         try:
             reader = pd.read_csv(
                 self.path, sep=r"\s+", header=None, skiprows=self.line_offset, nrows=self.n,
-                dtype=np.float64, engine="c", chunksize=chunk,
+                names=list(range(len(props))), index_col=False, dtype=np.float64, engine="c", chunksize=chunk,
             )
             got = 0
             for df in reader:
@@ -252,7 +252,8 @@ def read(path, max_memory_bytes=None) -> PointCloud:
 
     def get(name):
         col = df[name].to_numpy()
-        return col if types[name].startswith("f") else np.nan_to_num(col).astype(types[name])
+        # the declared type (pandas parsed everything as float64)
+        return col.astype(types[name]) if types[name].startswith("f") else np.nan_to_num(col).astype(types[name])
 
     xyz, attrs = _common.assemble(lay.plan, get)
     return _common.finish(path, xyz, attrs)
@@ -325,8 +326,6 @@ def write(cloud: PointCloud, path, format: str = "binary_little_endian", comment
     dtype = np.dtype([(n, endian + t) for n, t in zip(names, types)])
     lines = ["ply", f"format {format} 1.0", "comment written by scan2ifc"]
     lines += [f"comment {c}" for c in comments]
-    if np.any(cloud.offset):
-        lines.append("comment offset {:.17g} {:.17g} {:.17g}".format(*cloud.offset))
     lines.append(f"element vertex {len(cloud)}")
     lines += [f"property {_NAMES[t]} {n}" for n, t in zip(names, types)]
     lines.append("end_header")

@@ -328,7 +328,8 @@ def stream(path, columns=None, delimiter=None, skip_rows: int = 0, **_) -> _comm
 
     sep = {None: "space", ",": "comma", ";": "semicolon"}[lay.sep]
     return _common.Stream(
-        format=f"text ({sep}-separated{', with header' if lay.header else ''})",
+        format=f"{'PTS' if str(path).lower().endswith('.pts') else 'text'} "
+        f"({sep}-separated{', with header' if lay.header else ''})",
         point_count=lay.count,
         fields=plan.names,
         chunks=chunks(),
@@ -373,7 +374,8 @@ def write(cloud: PointCloud, path, delimiter=None, header: bool | None = None, p
     sep = sep or " "
     fmts = [f"%.{precision}f"] * 3
     for _, v in cols:
-        fmts.append("%.9g" if v.dtype.kind == "f" else "%d")
+        # shortest formats that give the same float back: 9 digits for float32, 17 for float64
+        fmts.append(("%.9g" if v.dtype.itemsize <= 4 else "%.17g") if v.dtype.kind == "f" else "%d")
     names = ["x", "y", "z"] + [nm for nm, _ in cols]
     with open(path, "w", encoding="utf-8", newline="\n") as f:
         if pts:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import json
-import logging
 import math
 import os
 from dataclasses import dataclass, field
@@ -36,7 +35,6 @@ import numpy as np
 from ..errors import ReadError, check_param
 from ..types import Flight, Measured, StairModel, StairParameters, stair_model_from_dict, stair_parameters_from_dict
 
-log = logging.getLogger(__name__)
 
 #: (field of Flight, the thesis's name)
 QUANTITIES = (("width", "Width"), ("riser_height", "Tread Height"), ("going", "Tread Width"))
@@ -235,6 +233,13 @@ class EvaluationTable:
     unmatched_extracted: tuple[str, ...] = ()
     truth_kind: str = "truth"  # "truth" or "tape"
     notes: tuple[str, ...] = field(default=())
+    #: (stair, flight, actual risers, extracted risers) of matched flights (truth files only)
+    risers: tuple[tuple[str, str, int, int], ...] = ()
+
+    @property
+    def riser_count_errors(self) -> tuple[tuple[str, str, int, int], ...]:
+        """The matched flights whose riser count differs from the truth."""
+        return tuple(r for r in self.risers if r[2] != r[3])
 
     @property
     def mean_error(self) -> float:
@@ -272,6 +277,7 @@ class EvaluationTable:
             "unmatched_truth": list(self.unmatched_truth),
             "unmatched_extracted": list(self.unmatched_extracted),
             "truth_kind": self.truth_kind,
+            "risers": [{"stair": s, "flight": f, "actual": a, "extracted": e} for s, f, a, e in self.risers],
         })
 
     def to_text(self, *, digits: int = 3) -> str:
@@ -296,6 +302,12 @@ class EvaluationTable:
         for q, s in self.by_quantity().items():
             out.append(f"{q}: mean deviation {_signed(s['mean'], digits)} m, mean |deviation| {s['mean_abs']:.{digits}f} m, max {s['max_abs']:.{digits}f} m ({s['count']} flights)")
         out.append(f"Mean error: {self.mean_error:.{digits}f} m" if self.rows else "Mean error: n/a (nothing to compare)")
+        if self.risers:
+            bad = self.riser_count_errors
+            out.append(
+                f"Riser counts: {len(self.risers) - len(bad)} of {len(self.risers)} flights right"
+                + ("; " + ", ".join(f"{s}/{f} {e} extracted, {a} actual" for s, f, a, e in bad) if bad else "")
+            )
         if self.unmatched_truth:
             out.append("Not found in the result: " + ", ".join(self.unmatched_truth))
         if self.unmatched_extracted:
@@ -388,6 +400,7 @@ def evaluate(
     rows: list[DeviationRow] = []
     missing: list[str] = []
     extra: list[str] = []
+    risers: list[tuple[str, str, int, int]] = []
     ex_c = [(_flight_points(s).mean(axis=0) if s.flights else np.full(3, np.inf)) for s in extracted]
     tr_c = [(_flight_points(s).mean(axis=0) if s.flights else np.full(3, np.inf)) for s in truth]
     cost = np.array([[np.linalg.norm(t - e) for e in ex_c] for t in tr_c]).reshape(len(truth), len(extracted))
@@ -412,9 +425,10 @@ def evaluate(
                 missing.append(f"{label}/{_flight_label(k)}")
                 continue
             ef = es.flights[fpairs[k]]
+            risers.append((label, _flight_label(k), int(tf.risers), int(ef.risers)))
             rows.extend(_rows_for(label, ef, {key: float(getattr(tf, key).value) for key, _ in QUANTITIES}, _flight_label(k)))
         extra.extend(f"{label}/{_flight_label(m)} (extracted)" for m in range(len(es.flights)) if m not in fpairs.values())
-    return EvaluationTable(tuple(rows), tuple(missing), tuple(extra), "truth")
+    return EvaluationTable(tuple(rows), tuple(missing), tuple(extra), "truth", risers=tuple(risers))
 
 
 def _evaluate_tape(extracted: list[StairParameters], tape: list[TapeMeasurement]) -> EvaluationTable:

@@ -285,7 +285,14 @@ def render_report(
         parts.append("<h2>Evaluation against the truth</h2>")
         body = [[_e(r.quantity), _e(r.stair), _e(r.flight), _f(r.actual), _f(r.extracted), _signed(r.deviation, 3), _f(r.abs_deviation)] for r in evaluation.rows]
         parts.append(_table(("Quantity", "Stair", "Part", "Actual (m)", "Extracted (m)", "Deviation (m)", "|Deviation| (m)"), body, left=3))
-        parts.append(f'<p class="sub">Mean error {_f(evaluation.mean_error)} m (thesis Table 12).</p>')
+        notes = [f"Mean error {_f(evaluation.mean_error)} m (thesis Table 12)."]
+        bad = evaluation.riser_count_errors
+        if evaluation.risers:
+            notes.append(f"Riser counts right in {len(evaluation.risers) - len(bad)} of {len(evaluation.risers)} flights"
+                         + (": " + ", ".join(f"{s_}/{f_} {e_} found, {a_} actual" for s_, f_, a_, e_ in bad) if bad else "") + ".")
+        if evaluation.unmatched_truth:
+            notes.append("Not found: " + ", ".join(evaluation.unmatched_truth) + ".")
+        parts.append(f'<p class="sub">{_e(" ".join(notes))}</p>')
 
     if timings:
         parts.append("<h2>Run time</h2>")

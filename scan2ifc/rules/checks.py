@@ -20,12 +20,12 @@ and the per-step rules read the measured steps against the design's nominal.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
-from ..types import Flight, FlightModel, Landing, LandingModel, Measured, StairModel, StairParameters
+from ..types import Flight, FlightModel, Measured, StairModel, StairParameters
 from .result import Limit, RuleResult, verdict
 
 

@@ -71,27 +71,47 @@ def read_params_json(path: str | os.PathLike) -> list:
     return out
 
 
-def read_stairs(path: str | os.PathLike) -> list:
-    """Stairs of an ``.ifc`` (StairRecords) or ``.json`` (StairParameters / StairModel) file."""
+def read_stairs(path: str | os.PathLike, **ifc_options) -> list:
+    """Stairs of an ``.ifc`` (StairRecords) or ``.json`` (StairParameters / StairModel) file.
+
+    ``ifc_options`` go to :func:`scan2ifc.ifc.read.read_ifc_stairs` (``geometry``, ``railings``);
+    a JSON file ignores them.
+    """
     p = Path(path)
     if not p.is_file():
         raise ReadError(f"{path}: no such file")
     suffix = p.suffix.lower()
     if suffix == ".json":
         return read_params_json(p)
-    if suffix in (".ifc", ".ifczip") or p.read_bytes()[:16].startswith(b"ISO-10303-21"):
+    with open(p, "rb") as fh:
+        head = fh.read(16)
+    if suffix in (".ifc", ".ifczip") or head.startswith(b"ISO-10303-21"):
         from ..ifc.read import read_ifc_stairs
 
-        return read_ifc_stairs(p)
+        return read_ifc_stairs(p, **ifc_options)
     raise ReadError(f"{path}: unsupported file; give an .ifc file or a params .json")
 
 
 def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *, coverage: float = 2.0,
-               constraints: bool = True) -> tuple[list[StairCheck], dict]:
-    """Check every stair of a file against codes; return the per-stair checks and the JSON report."""
+               constraints: bool = True, railings: bool = True) -> tuple[list[StairCheck], dict]:
+    """Check every stair of a file against codes; return the per-stair checks and the JSON report.
+
+    Parameters
+    ----------
+    path : an ``.ifc`` file (ours or anyone's, IFC4 / IFC2X3) or a params ``.json``.
+    codes : code names or code ``.json`` paths (see :func:`scan2ifc.rules.available_codes`).
+    coverage : coverage factor k of the verdicts.
+    constraints : also check the model's own constraints (code ``"model"``).
+    railings : IFC only: measure the railings' geometry (see :func:`scan2ifc.ifc.read.read_ifc_stairs`).
+
+    Raises
+    ------
+    ReadError
+        The file is missing, unreadable, holds no stair, or a code is unknown.
+    """
     sets = [load_code(c) for c in codes]
     checks = []
-    for k, stair in enumerate(read_stairs(path)):
+    for k, stair in enumerate(read_stairs(path, railings=railings)):
         results = check_rules(stair, sets, coverage=coverage, constraints=constraints)
         name = getattr(stair, "name", "") or f"stair {k + 1}"
         checks.append(StairCheck(name, getattr(stair, "global_id", "") or "", stair, tuple(results),

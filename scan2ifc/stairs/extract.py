@@ -352,7 +352,7 @@ class _Context:
             cell=settings["cell"],
             min_patch_points=settings["min_patch_points"],
         )
-        self.patches = self._drop_undersides(self.patches)
+        self.patches = self._merge_coplanar(self._drop_undersides(self.patches))
         self.point_count = len(index)
         self.chain_indices: list[np.ndarray] = []
         self.paths: list[list[int]] = []
@@ -375,6 +375,131 @@ class _Context:
                         break
             if not under:
                 out.append(p)
+        return out
+
+    def _merge_coplanar(self, patches: list[Patch], merge_gap: float = 0.15) -> list[Patch]:
+        """Join patches at one elevation that nearly touch in plan: a landing cut
+        in two by a railing post's shadow is one landing."""
+        from .geometry import _make_patch
+
+        n = len(patches)
+        parent = list(range(n))
+
+        def root(i):
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        band = 1.5 * self.s["level_band"]
+        for i in range(n):
+            for j in range(i + 1, n):
+                a, b = patches[i], patches[j]
+                if a.floor != b.floor or abs(a.elevation - b.elevation) > band:
+                    continue
+                if _bbox_gap(_bbox(a, self.s["cell"]), _bbox(b, self.s["cell"])) > merge_gap:
+                    continue
+                if plan_gap(a, b, self.s["cell"]) <= merge_gap:
+                    parent[root(j)] = root(i)
+        groups: dict[int, list[int]] = {}
+        for i in range(n):
+            groups.setdefault(root(i), []).append(i)
+        out = []
+        for members in groups.values():
+            if len(members) == 1:
+                out.append(patches[members[0]])
+                continue
+            idx = np.concatenate([patches[i].index for i in members])
+            merged = _make_patch(self.pts, idx, self.s["cell"], patches[members[0]].floor)
+            out.extend([merged] if merged is not None else [patches[i] for i in members])
+        out.sort(key=lambda p: p.elevation)
+        return out
+
+    def _turns(self, a: Patch, b: Patch) -> bool:
+        """Whether the flight turns between consecutive treads ``a`` and ``b``:
+        their long axes cross, or ``b`` lies beside ``a`` rather than behind it."""
+        reliable = min(a.support, b.support) >= 30 and min(a.major / max(a.minor, 1e-3), b.major / max(b.minor, 1e-3)) >= 2.0
+        if reliable:
+            cosang = abs(float(a.axes[0] @ b.axes[0]))
+            if cosang < math.cos(math.radians(35)):
+                return True
+        lateral = abs(float((b.centroid - a.centroid) @ a.axes[0]))
+        return lateral > 0.75 * max(a.major, b.major)
+
+    def _landing_between(self, a: Patch, b: Patch, used: set) -> int | None:
+        """The biggest unchained patch between treads ``a`` and ``b`` in elevation and near both in plan."""
+        best, best_area = None, 0.0
+        for i, p in enumerate(self.patches):
+            if i in used or p.floor:
+                continue
+            if not (a.elevation + self.s["min_riser"] <= p.elevation <= b.elevation - self.s["min_riser"]):
+                continue
+            if plan_gap(a, p, self.s["cell"]) > 1.0 or plan_gap(p, b, self.s["cell"]) > 1.0:
+                continue
+            if p.area > best_area:
+                best, best_area = i, p.area
+        return best
+
+    def _virtual_landing(self, below: list[int], above: list[int], h_ref: float) -> int | None:
+        """A landing nobody saw, between the last tread of one flight and the first
+        of the next: its elevation is the level where the riser faces stop facing
+        the lower flight's run and start facing the upper one's. Added to the
+        patches (no points) and its index returned."""
+        P = self.patches
+        a, b = P[below[-1]], P[above[0]]
+        m = int(round((b.elevation - a.elevation) / h_ref))
+        if m < 2:
+            return None
+
+        def run_dir(p, nxt):
+            d = p.axes[1]
+            return d if float((nxt - p.centroid) @ d) >= 0 else -d
+
+        da = run_dir(P[below[-2]], a.centroid) if len(below) >= 2 else run_dir(a, b.centroid)
+        db = run_dir(b, P[above[1]].centroid) if len(above) >= 2 else run_dir(b, b.centroid + (b.centroid - a.centroid))
+        xy, z = self.pts[:, :2], self.pts[:, 2]
+        vert = self.vertical & ~self.is_floor
+
+        def facing(p, d, ahead):
+            sv = (xy - p.centroid) @ d
+            tv = (xy - p.centroid) @ p.axes[0]
+            side = sv > 0 if ahead else sv < 0
+            return vert & (np.abs(self.normals[:, :2] @ d) > 0.8) & (np.abs(tv) < 0.4 * p.major) & side & (np.abs(sv) < 1.5)
+
+        fa, fb = facing(a, da, True), facing(b, db, False)
+        ca, cb = np.zeros(m), np.zeros(m)
+        for j in range(m):
+            band = (z > a.elevation + (j + 0.2) * h_ref) & (z < a.elevation + (j + 0.8) * h_ref)
+            ca[j], cb[j] = np.count_nonzero(fa & band), np.count_nonzero(fb & band)
+        scores = [ca[:k].sum() + cb[k:].sum() for k in range(1, m)]
+        k = 1 + int(np.argmax(scores))
+        elevation = a.elevation + k * (b.elevation - a.elevation) / m
+        patch = Patch(
+            index=np.zeros(0, np.int64), elevation=float(elevation), sigma=float(0.25 * h_ref), cells=np.zeros(0, np.int64),
+            centroid=0.5 * (a.centroid + b.centroid), axes=np.eye(2), major=0.0, minor=0.0, area=0.0, floor=False,
+        )
+        self.patches.append(patch)
+        log.info("landing not seen: placed at %.3f m from the riser faces (%d of %d risers below it)", elevation, k, m)
+        return len(self.patches) - 1
+
+    def _split_turns(self, flights_nodes, path, h_ref) -> list:
+        P = self.patches
+        used = set(path)
+        out = []
+        for start, treads, arrival in flights_nodes:
+            cur_start, cur = start, []
+            for ti, t in enumerate(treads):
+                if cur and self._turns(P[cur[-1]], P[t]):
+                    landing = self._landing_between(P[cur[-1]], P[t], used)
+                    if landing is None:
+                        landing = self._virtual_landing(cur, list(treads[ti:]), h_ref)
+                    if landing is not None:
+                        used.add(landing)
+                        out.append((cur_start, cur, landing))
+                        cur_start, cur = landing, [t]
+                        continue
+                cur.append(t)
+            out.append((cur_start, cur, arrival))
         return out
 
     def edge_xy(self, p: Patch) -> np.ndarray:
@@ -514,6 +639,7 @@ class _Context:
             # the chain ends on a tread-sized patch: nothing above it was seen, so it is the arrival
             arrival = treads.pop()
             flights_nodes.append((start, treads, arrival))
+        flights_nodes = self._split_turns(flights_nodes, path, self._reference_riser(flights_nodes))
         # a flight must have a tread to give it a direction; one made only of a
         # riser between two landings is folded into its neighbour's storey levels
         flights_nodes = [f for f in flights_nodes if f[1] or f[0] is None]
@@ -530,7 +656,7 @@ class _Context:
         landings = []
         for fi in range(len(flights_nodes) - 1):
             node = flights_nodes[fi][2]
-            landings.append(self._landing(P[node], frames[fi], fi, fi + 1))
+            landings.append(self._landing(P[node], frames[fi], frames[fi + 1], fi, fi + 1))
         bottom = frames[0]["start_level"]
         top = frames[-1]["end_level"]
         stair_type, turn = classify_stair(flights, landings)
@@ -558,23 +684,9 @@ class _Context:
         horiz = np.abs(self.normals[:, 2]) >= math.cos(self.s["horizontal_angle"])
         m = horiz & (np.abs(self.pts[:, 2] - p.elevation) < 0.04) & (np.abs(tv - t_mid) < 0.45 * width) & (sv > s_lo) & (sv < s_hi)
         if m.sum() < 20:
-            return Measured(p.elevation, p.sigma / math.sqrt(p.support), p.support, p.sigma)
-        # a line z(s) fitted along the run and read at the riser (s_edge): a
-        # surface not quite parallel to the treads is measured where the riser stands
-        sv, zv = sv[m] - s_edge, self.pts[m, 2]
-        keep = np.ones(len(zv), bool)
-        for _ in range(3):
-            A = np.column_stack([np.ones(keep.sum()), sv[keep]])
-            coef, *_ = np.linalg.lstsq(A, zv[keep], rcond=None)
-            res = zv - (coef[0] + coef[1] * sv)
-            sig = max(1.4826 * float(np.median(np.abs(res[keep]))), 1e-4)
-            keep = np.abs(res) <= 3 * sig
-        if abs(coef[1]) > 0.1:  # not a walking surface's slope: keep the plain mean
-            c, sig, sup = robust_centre(zv)
-            return Measured(c, max(sig, 1e-4) / math.sqrt(sup), sup, sig)
-        sup = int(keep.sum())
-        sig = float(np.std(res[keep]))
-        return Measured(float(coef[0]), max(sig, 1e-4) / math.sqrt(sup) * 2.0, sup, sig)
+            return Measured(p.elevation, p.sigma / math.sqrt(max(p.support, 1)), p.support, p.sigma)
+        c, sig, sup = robust_centre(self.pts[m, 2])
+        return Measured(c, max(sig, 1e-4) / math.sqrt(sup), sup, sig)
 
     def _reference_riser(self, flights_nodes) -> float:
         """The riser height of the stair: median of the single-step elevation gaps."""
@@ -740,7 +852,8 @@ class _Context:
                         near = (np.abs(a_t - t_mid) < 0.42 * width_v) & (a_s > guess - 0.45 * g_pred)
                         if near.sum() >= 20:
                             edge.append(robust_extent(a_s[near], float(np.clip(4.0 / near.sum(), 0.0005, 0.02)))[0] + shift)
-                    edge = [e for e in edge if abs(e - guess) < 0.45 * g_pred]
+                    # a tread seen in part has its edge inside: trust it only near the spacing
+                    edge = [e for e in edge if abs(e - guess) < 0.2 * g_pred]
                     riser_pos[i] = float(np.mean(edge)) if edge else float(guess)
                     riser_sigma[i] = 0.01 if edge else 0.02
             groups = list(groups.values())
@@ -779,7 +892,7 @@ class _Context:
             int(len(w_ok)),
             float(np.std(w_ok)) if len(w_ok) >= 2 else 0.0,
         )
-        level_sigma = [P[i].sigma / math.sqrt(P[i].support) for i in nodes]
+        level_sigma = [P[i].sigma / math.sqrt(max(P[i].support, 1)) for i in nodes]
         h_unc = spread_uncertainty(heights, floor=float(np.sqrt(2) * np.mean(level_sigma)))
         riser_height = Measured(float(np.mean(heights)), h_unc, int(risers), float(np.std(heights)))
         if len(goings):
@@ -817,31 +930,38 @@ class _Context:
         return flight, frame_info
 
     def _is_winder(self, tread_ids, d, n, t_mid, width) -> bool:
-        """Winders: the tread's depth differs from one side of the flight to the other."""
+        """Winders: treads whose long edges are not square to the run (wedges
+        turning the flight); at least two clearly oriented treads must say so."""
         P = self.patches
-        uneven = 0
+        skew = 0
         for i in tread_ids:
-            xy = self.raw_xy(P[i].index)
-            s, t = xy @ d, xy @ n
-            left, right = t < t_mid - width / 4, t > t_mid + width / 4
-            if left.sum() < 20 or right.sum() < 20:
+            p = P[i]
+            if p.support < 30 or p.major < 2.0 * p.minor:
                 continue
-            dl = np.subtract(*robust_extent(s[left])[::-1])
-            dr = np.subtract(*robust_extent(s[right])[::-1])
-            if abs(dl - dr) > 0.25 * max(dl, dr):
-                uneven += 1
-        return uneven >= 2
+            if abs(float(p.axes[0] @ d)) > math.sin(math.radians(15)):
+                skew += 1
+        return skew >= 2
 
-    def _landing(self, p: Patch, frame, below: int, above: int) -> Landing:
-        xy = self.raw_xy(p.index)
+    def _landing(self, p: Patch, frame, frame_above, below: int, above: int) -> Landing:
+        """A landing's outline: the rectangle, square to the flight below, that
+        holds what was seen of it and the two riser lines it joins (a landing
+        seen only in part still spans from one flight to the next)."""
+        xy = self.edge_xy(p) if p.support else np.zeros((0, 2))
         d, n = frame["d"], frame["n"]
-        s0, s1 = robust_extent(xy @ d)
-        t0, t1 = robust_extent(xy @ n)
+        s0, s1 = robust_extent(xy @ d) if len(xy) >= 10 else (np.inf, -np.inf)
+        t0, t1 = robust_extent(xy @ n) if len(xy) >= 10 else (np.inf, -np.inf)
+        ends = []
+        for fr, s_at in ((frame, frame["s1"]), (frame_above, frame_above["s0"])):
+            for side in (-0.5, 0.5):
+                ends.append(s_at * fr["d"] + (fr["t_mid"] + side * fr["width"]) * fr["n"])
+        ends = np.array(ends)
+        s0, s1 = min(s0, float((ends @ d).min())), max(s1, float((ends @ d).max()))
+        t0, t1 = min(t0, float((ends @ n).min())), max(t1, float((ends @ n).max()))
         corners = [s0 * d + t0 * n, s1 * d + t0 * n, s1 * d + t1 * n, s0 * d + t1 * n]  # CCW: (d, n) is right-handed
         o = self.origin
         outline = tuple((float(c[0] + o[0]), float(c[1] + o[1])) for c in corners)
         return Landing(
-            elevation=Measured(p.elevation + o[2], p.sigma / math.sqrt(p.support), p.support, p.sigma),
+            elevation=Measured(p.elevation + o[2], p.sigma / math.sqrt(max(p.support, 1)), p.support, p.sigma),
             outline=outline,
             flight_below=below,
             flight_above=above,
@@ -864,9 +984,24 @@ class _Context:
             # nosing of tread 1 at (s0, level 1); top nosing at (s1, top level)
             slope = (lv[-1] - lv[1]) / (fr["s1"] - fr["s0"])
             h = z[sel] - (lv[1] + (s[sel] - fr["s0"]) * slope)
-            # the rail's centre line: the middle of the points in the top 5 cm
+            # a handrail stands 0.5-1.5 m above the pitch line; rails of the
+            # storey above over the same plan are not this flight's
+            plausible = (h > 0.3) & (h < 1.5)
+            h, tt = h[plausible], t[sel][plausible]
+            if len(h) < 20:
+                continue
+            # the top of the rail, less half the rail's thickness (read off the
+            # width of its top face, rail by rail across the flight): the rail's
+            # centre line, the height a design gives
             top = float(np.quantile(h, 0.995))
-            values.append((float(np.median(h[h >= top - 0.05])), int(sel.sum())))
+            face = np.sort(tt[h >= top - 0.015])
+            if len(face) >= 6:
+                parts = np.split(face, np.flatnonzero(np.diff(face) > 0.1) + 1)
+                widths = [np.subtract(*np.quantile(p_, [0.95, 0.05])) / 0.9 for p_ in parts if len(p_) >= 5]
+                thickness = float(np.clip(np.median(widths), 0.02, 0.08)) if widths else 0.04
+            else:
+                thickness = 0.04
+            values.append((top - 0.5 * thickness, int(sel.sum())))
         if not values:
             return None
         v = np.array([a for a, _ in values])

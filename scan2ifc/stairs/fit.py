@@ -19,7 +19,10 @@ first flight's direction) and every template parameter declared ``fitted``
 observations are the plan positions of every measured riser (on the flight's
 centre line), the measured widths and, where measured, the landings' extents
 along and across the flight below. Residuals of the fit, in metres unless the
-name says otherwise, go to :attr:`StairModel.residuals`.
+name says otherwise, go to :attr:`StairModel.residuals`. A parameter the
+observations do not determine (a half-space landing's depth when no landing
+outline was measured) keeps its initial value: the measured gap where there is
+one, else the template's default.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from scipy.optimize import least_squares
 
 from ..errors import ParameterError, check_param
 from ..types import Flight, StairModel, StairParameters
-from .templates import StairTemplate, flight_end, left_of, load_template, load_templates
+from .templates import StairTemplate, left_of, load_template, load_templates
 
 log = logging.getLogger(__name__)
 
@@ -335,4 +338,4 @@ def _residuals(params, model, obs_pts, widths, h, storey_height, top, z0) -> dic
     }
 
 
-__all__ = ["fit_template", "candidate_templates", "measured_turns", "flight_end"]
+__all__ = ["fit_template", "candidate_templates", "measured_turns"]

@@ -45,7 +45,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -265,7 +265,12 @@ def _check_constraints(tpl: StairTemplate, bad) -> None:
     for c in tpl.constraints:
         kind = c.get("kind")
         if kind in ("perpendicular", "parallel", "antiparallel"):
-            a, b = (int(i) - 1 for i in c["flights"])
+            try:
+                a, b = (int(i) - 1 for i in c["flights"])
+            except (KeyError, TypeError, ValueError):
+                raise bad(f"constraint {c} needs \"flights\": [i, j] (1-based)") from None
+            if not (0 <= a < len(turns) + 1 and 0 <= b < len(turns) + 1):
+                raise bad(f"constraint {c} names a flight the layout does not have")
             total = sum(turns[a:b]) if b > a else 0
             ok = {
                 "perpendicular": abs(total) % 180 == 90,

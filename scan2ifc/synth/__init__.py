@@ -12,7 +12,7 @@ furniture, columns) as a labelled triangle mesh with the exact
 (``scan2ifc/schemas/truth.schema.json``).
 """
 
-from .scanner import SCANNERS, ScannerModel, scan_mesh
+from .scanner import SCANNERS, ScannerModel, class_colors, scan_mesh, stations_around
 from .scene import STAIR_TYPE_NAMES, Scene, build_scene
 from .simulate import SimulatedScan, scan_scene, scene_stations, simulate, write_scan
 from .staircase import STAIR_KINDS, StairDesign, sample_design
@@ -20,6 +20,6 @@ from .truth import make_truth, read_truth, schema_path, stairs_from_truth, write
 
 __all__ = [
     "simulate", "build_scene", "scan_scene", "scan_mesh", "write_truth", "read_truth", "stairs_from_truth",
-    "write_scan", "make_truth", "schema_path", "scene_stations", "Scene", "SimulatedScan", "ScannerModel",
+    "write_scan", "make_truth", "stations_around", "class_colors", "schema_path", "scene_stations", "Scene", "SimulatedScan", "ScannerModel",
     "SCANNERS", "STAIR_KINDS", "STAIR_TYPE_NAMES", "StairDesign", "sample_design",
 ]

@@ -59,8 +59,9 @@ SCANNERS = {
     "tls": ScannerModel(-60.0, 90.0, 0.6, 70.0, 0.5, 0.002, 0.002, 0.01),
     # handheld / backpack SLAM scanner: sparse, noisier, drifting poses
     "mobile": ScannerModel(-50.0, 90.0, 0.5, 30.0, 0.8, 0.01, 0.006, 0.03),
-    # RGB-D camera (RealSense / Kinect-like depth frame): 87 x 58 degrees, 0.3-5 m
-    "rgbd": ScannerModel(-29.0, 29.0, 0.3, 5.0, 0.7, 0.005, 0.0, 0.0025, fov_h=87.0, fov_v=58.0),
+    # RGB-D camera (Kinect v2-like time-of-flight depth frame): 70.6 x 60 degrees, 0.5-4.5 m,
+    # many flying pixels at depth edges
+    "rgbd": ScannerModel(-30.0, 30.0, 0.5, 4.5, 0.7, 0.005, 0.0, 0.0025, fov_h=70.6, fov_v=60.0),
 }
 
 
@@ -80,8 +81,13 @@ def _sphere_grid(step: float, model: ScannerModel, phase: float):
     return d, True
 
 
-def _look_rotation(position, target, roll: float):
-    """Camera-to-world rotation (columns: right, down, forward) looking at ``target``."""
+def camera_rotation(position, target, roll: float = 0.0) -> np.ndarray:
+    """Camera-to-world rotation (3, 3) of a camera at ``position`` looking at ``target``.
+
+    Columns are the camera's axes in the world: x right, y down, z forward
+    (the Kinect / OpenCV convention), rolled by ``roll`` radians about the
+    viewing axis. ``world = position + R @ camera``.
+    """
     fwd = np.asarray(target, float) - np.asarray(position, float)
     fwd /= np.linalg.norm(fwd)
     up = np.array([0.0, 0.0, 1.0])
@@ -242,7 +248,8 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         override the :data:`SCANNERS` model of the mode
     look_at : (3,) world point the RGB-D camera looks at (default: the mesh centre)
     roll : RGB-D camera roll (radians); default random within +-8 degrees
-    resolution : RGB-D frame (width, height); default from ``n_points``, at most 1280 x 960
+    resolution : RGB-D frame (width, height); default from ``n_points`` (aspect 512 x 424
+        like a Kinect v2), at most 1280 x 1060
     origin : (3,) local origin for the float32 ray casting; default the mesh centre, rounded
     seed : seeds every random choice; the same seed gives the same cloud
     outlier_label : class code of stray returns (they hit no surface)
@@ -284,7 +291,7 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         local_st = local_st[:1]
         target = (vertices.min(0) + vertices.max(0)) / 2 if look_at is None else np.asarray(look_at, float)
         r = roll if roll is not None else math.radians(rng.uniform(-8.0, 8.0))
-        rotation = _look_rotation(stations[0], target, r)
+        rotation = camera_rotation(stations[0], target, r)
 
     def grid(step_or_res, k):
         if mode == "rgbd":
@@ -318,11 +325,12 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         want_rays = n_points / frac * 1.04 + 64
         if mode == "rgbd":
             if resolution is None:
-                h = int(round(math.sqrt(want_rays / 1.5)))
-                w = int(round(h * 1.5))
-                if w * h > 1280 * 960:
-                    log.info("an RGB-D frame holds at most 1280 x 960 pixels; n_points %d not reached", n_points)
-                    w, h = 1280, 960
+                aspect = 512 / 424
+                h = int(round(math.sqrt(want_rays / aspect)))
+                w = int(round(h * aspect))
+                if w * h > 1280 * 1060:
+                    log.info("an RGB-D frame holds at most 1280 x 1060 pixels; n_points %d not reached", n_points)
+                    w, h = 1280, 1060
                 resolution = (max(w, 8), max(h, 6))
             step = None
         else:
@@ -330,7 +338,7 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
     else:
         step = float(angular_step)
         if mode == "rgbd" and resolution is None:
-            resolution = (640, 480)
+            resolution = (512, 424)
 
     xs, labs, insts, rgbs, ints, idx, tris = [], [], [], [], [], [], []
     for k in progress(range(len(stations)), "scanning", total=len(stations)):
@@ -403,3 +411,28 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         attrs = {k: v[pick] for k, v in attrs.items()}
     log.info("scanned %d points from %d stations (%s)", len(local), len(stations), mode)
     return PointCloud(origin + local, attrs, offset=origin, source=source)
+
+
+def stations_around(vertices, *, count: int = 4, height: float = 1.5, distance: float = 1.0,
+                    levels=None) -> np.ndarray:
+    """Scanner stations for a mesh that comes without a scene (an IFC stair, say).
+
+    ``count`` stations per level, spread around the mesh's plan bounding box
+    grown by ``distance``, ``height`` above each level (default: the mesh's
+    lowest and highest z). Returns (k, 3) float64 world positions.
+    """
+    v = np.asarray(vertices, np.float64)
+    check_param(len(v) > 0, "vertices", "stations_around", "a non-empty (m, 3) array", v.shape)
+    check_param(count >= 1, "count", "stations_around", "a positive int", count)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    levels = (lo[2], hi[2]) if levels is None else tuple(levels)
+    cx, cy = (lo[:2] + hi[:2]) / 2
+    rx, ry = (hi[:2] - lo[:2]) / 2 + distance
+    out = []
+    for j, z in enumerate(levels):
+        for k in range(count):
+            a = 2 * math.pi * (k + 0.5 * j) / count + math.pi / 4
+            # on the rectangle around the box, in the direction a
+            s = 1.0 / max(abs(math.cos(a)) / rx, abs(math.sin(a)) / ry)
+            out.append((cx + s * math.cos(a), cy + s * math.sin(a), z + height))
+    return np.asarray(out, np.float64)

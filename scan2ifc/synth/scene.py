@@ -191,6 +191,35 @@ def _wall(mb: MeshBuilder, axis: str, c0: float, c1: float, s0: float, s1: float
     box(cur, s1, z0, z1)
 
 
+def _door_leaf(mb: MeshBuilder, hinge, closed_dir, open_dir, width: float, z0: float, height: float,
+               color, thickness: float = 0.04) -> None:
+    """A door leaf hinged at ``hinge`` (plan), swung from ``closed_dir`` towards ``open_dir``."""
+    h = np.asarray(hinge, float)
+    u = np.asarray(open_dir, float)
+    u /= np.linalg.norm(u)
+    n = np.array([-u[1], u[0]])
+    a, b = h, h + u * width
+    c, d = b + n * thickness, h + n * thickness
+    quad = np.array([a, b, c, d])
+    area = 0.5 * np.sum(quad[:, 0] * np.roll(quad[:, 1], -1) - np.roll(quad[:, 0], -1) * quad[:, 1])
+    if area < 0:
+        quad = quad[::-1]
+    corners = [(*p, z0) for p in quad] + [(*p, z0 + height) for p in quad]
+    mb.hexahedron(corners, Label.WALL, 0, color)
+
+
+def _lamps(mb: MeshBuilder, rng, room, z_ceiling: float, count: int) -> None:
+    """Flush ceiling light panels (part of the ceiling for the classes)."""
+    x0, y0, x1, y1 = room
+    for _ in range(count):
+        s = rng.uniform(0.3, 0.62)
+        if x1 - x0 < s + 0.4 or y1 - y0 < s + 0.4:
+            return
+        px, py = rng.uniform(x0 + 0.2, x1 - s - 0.2), rng.uniform(y0 + 0.2, y1 - s - 0.2)
+        mb.box((px, py, z_ceiling - rng.uniform(0.02, 0.06)), (px + s, py + s, z_ceiling), Label.CEILING, 0,
+               (250, 250, 245))
+
+
 def _jitter_color(rng, base, spread=10):
     return tuple(int(c) for c in np.clip(np.asarray(base, float) + rng.normal(0, spread, 3), 0, 255))
 
@@ -443,6 +472,7 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
         room = (-w, -d / 2, 0.0, d / 2)
         hole_minus, keep, arrival = [], [], None
+        fx0 = 0.0
         stair_param = None
         flights, landings = [], []
     x0, y0, x1, y1 = room
@@ -474,6 +504,20 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         dh = min(rng.uniform(2.0, 2.2), ht - 0.1)
         doors_y.append((dy, dy + door_w))
         _wall(mb, "y", outer[0], x0, outer[1], outer[3], zb, zb + ht, doors=[(dy, dy + door_w, dh)], color=wc)
+        if rng.random() < 0.75:
+            # the door leaf, open into the corridor
+            ang = math.radians(rng.uniform(25.0, 110.0))
+            hinge_at_low = rng.random() < 0.5
+            hinge = (outer[0], dy) if hinge_at_low else (outer[0], dy + door_w)
+            closed = np.array([0.0, 1.0 if hinge_at_low else -1.0])
+            opened = np.array([-math.sin(ang), closed[1] * math.cos(ang)])
+            _door_leaf(mb, hinge, closed, opened, door_w - 0.02, zb + 0.01, dh - 0.02,
+                       _jitter_color(rng, (150, 120, 90) if rng.random() < 0.5 else (200, 200, 200), 10))
+        # ceiling lights of this storey, outside the stair opening
+        z_ceil = storey - mid_t if zb == 0.0 else storey + upper
+        # (below the slab with the stair opening only over the floor in front of the stair)
+        lamp_room = (x0, y0, fx0, y1) if zb == 0.0 and design is not None else (x0, y0, x1, y1)
+        _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
         _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, color=wc)
         _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, color=wc)
         _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, color=wc)
@@ -663,6 +707,8 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     col_taken = list(keep_out) + [(s[0] - 0.6, s[1] - 0.6, s[0] + 0.6, s[1] + 0.6) for s in cst]
     col_color = _jitter_color(rng, COLUMN_COLORS[rng.integers(len(COLUMN_COLORS))], 5)
     _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
+    for zb, ht in heights:
+        _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
     for st, (zb, ht) in zip(cst, heights):
         taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
         # leave a walkway: furniture only in a band along one long wall of a narrow corridor

@@ -11,7 +11,7 @@ import numpy as np
 from ..constants import STAIR_LABELS
 from ..errors import check_param
 from ..types import PointCloud, StairParameters
-from .scanner import MODES, scan_mesh
+from .scanner import MODES, camera_rotation, scan_mesh
 from .scene import Scene, build_scene
 from .truth import make_truth, stairs_from_truth
 
@@ -92,7 +92,7 @@ def scan_scene(scene: Scene, *, stations=None, mode: str = "tls", n_points: int 
 def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7,
              n_points: int = 2_000_000, stations=None, noise: float = 0.003, mode: str = "tls",
              two_stairs: bool = False, offset=None, rotation: float | None = None,
-             scan_kw: dict | None = None, **scene_kw) -> SimulatedScan:
+             scan_kw: dict | None = None, frame: str = "world", **scene_kw) -> SimulatedScan:
     """Build a random scene, scan it, and return the cloud with its truth.
 
     Parameters
@@ -108,6 +108,10 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     two_stairs : a second stairwell across the corridor
     offset, rotation : the scene's world placement (default random, far from the origin)
     scan_kw : more settings of :func:`scan2ifc.synth.scan_mesh` (max_range, outliers, ...)
+    frame : ``"world"`` (default: points registered in world coordinates, z up) or, for
+        ``mode="rgbd"``, ``"sensor"``: points in the camera's own frame (x right, y down,
+        z forward, not levelled, like a raw depth frame); the truth stays in world
+        coordinates and ``truth["scene"]["sensor_pose"]`` (4 x 4, camera to world) links them
     **scene_kw : settings of :func:`scan2ifc.synth.build_scene` (storey_height,
         riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, furniture, columns, ...)
@@ -118,9 +122,23 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         ``cloud`` (attributes label, instance, rgb, intensity, scan_index),
         ``truth`` (the truth file's dictionary), ``scene``, ``triangle``.
     """
+    check_param(frame in ("world", "sensor"), "frame", "simulate", "'world' or 'sensor'", frame)
+    check_param(frame == "world" or mode == "rgbd", "frame", "simulate", "'world' unless mode='rgbd'", frame)
     scene = build_scene(stair_type, turn, seed, two_stairs=two_stairs, offset=offset, rotation=rotation, **scene_kw)
     st = scene_stations(scene, stations, mode, seed)
-    cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **(scan_kw or {}))
+    scan_kw = dict(scan_kw or {})
+    pose = None
+    if mode == "rgbd":
+        # the camera is hand-held: rolled a few degrees, and its pose is part of the truth
+        roll = scan_kw.pop("roll", None)
+        if roll is None:
+            roll = math.radians(np.random.default_rng([int(seed), 0xCA]).uniform(-8.0, 8.0))
+        look = np.asarray(scan_kw.get("look_at", scene.camera[1]), float)
+        pose = np.eye(4)
+        pose[:3, :3] = camera_rotation(st[0], look, roll)
+        pose[:3, 3] = st[0]
+        scan_kw["roll"] = roll
+    cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **scan_kw)
     triangle = cloud.attributes["triangle"]
     attrs = {k: v for k, v in cloud.attributes.items() if k != "triangle"}
     cloud = PointCloud(cloud.xyz, attrs, cloud.offset, cloud.source)
@@ -134,7 +152,12 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         stairs.append(replace(s, point_count=int(np.count_nonzero(is_stair & (inst == k)))))
     info = dict(scene.info)
     info.update(mode=mode, n_points=int(len(cloud)), noise=float(noise),
-                stations=[[float(v) for v in p] for p in st], turn=turn)
+                stations=[[float(v) for v in p] for p in st], turn=turn, frame=frame)
+    if pose is not None:
+        info["sensor_pose"] = pose.tolist()
+        if frame == "sensor":
+            local = (cloud.xyz - pose[:3, 3]) @ pose[:3, :3]
+            cloud = PointCloud(local, cloud.attributes, np.zeros(3), cloud.source)
     truth = make_truth(stairs, seed=seed, scene=info)
     log.info("simulated %s scene (seed %d): %d points, %d stair(s)", stair_type, seed, len(cloud), len(stairs))
     return SimulatedScan(cloud, truth, scene, triangle)

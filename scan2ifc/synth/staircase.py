@@ -415,8 +415,8 @@ def build_flight_railing(mb: MeshBuilder, design: StairDesign, f: FlightLayout, 
     p1 = np.array(_frame_point(f, a[n - 2], across, zt[n - 2] + hr))
     size = 0.045
     if posts_only_wall:
-        # wall handrail on brackets, 6 cm from the wall
-        across = side * (f.width / 2 + 0.03)
+        # wall handrail on brackets, about 8 cm in front of the wall the flight stands against
+        across = side * (f.width / 2 - 0.05)
         p0 = np.array(_frame_point(f, a[0], across, zt[0] + hr))
         p1 = np.array(_frame_point(f, a[n - 2], across, zt[n - 2] + hr))
         mb.beam(p0, p1, 0.04, lab, instance, RAIL_COLOR)
