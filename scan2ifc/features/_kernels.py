@@ -440,3 +440,31 @@ def morton_keys(xyz, origin, inv_size):
         iz = np.int64(math.floor((np.float64(xyz[i, 2]) - origin[2]) * inv_size))
         keys[i] = _spread3(ix) | (_spread3(iy) << 1) | (_spread3(iz) << 2)
     return keys
+
+
+@nb.njit(cache=True)
+def column_gaps(z, order, bounds, tol, cap):
+    """Distance from each point to the nearest point above / below it in its column.
+
+    ``order[bounds[i]:bounds[i+1]]`` are the points of column ``i`` sorted by
+    z. Points within ``tol`` of the point's own z count as its own surface and
+    are skipped; where nothing is found the gap is ``cap``.
+    """
+    n = len(z)
+    above = np.full(n, np.float32(cap))
+    below = np.full(n, np.float32(cap))
+    for i in range(len(bounds) - 1):
+        a, b = bounds[i], bounds[i + 1]
+        for t in range(a, b):
+            zi = z[order[t]]
+            for s in range(t + 1, b):
+                d = z[order[s]] - zi
+                if d > tol:
+                    above[order[t]] = min(d, cap)
+                    break
+            for s in range(t - 1, a - 1, -1):
+                d = zi - z[order[s]]
+                if d > tol:
+                    below[order[t]] = min(d, cap)
+                    break
+    return above, below

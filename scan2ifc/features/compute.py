@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 #: per-scale descriptors, in kernel order
 SCALE_FEATURES = K.RAW_NAMES
 #: descriptors computed once per point from its xy column
-COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling")
+COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling", "gap_above", "gap_below")
 #: every feature name (without the scale suffix)
 ALL_FEATURES = SCALE_FEATURES + COLUMN_FEATURES
 #: the default selection: everything except the x and y components of the normal,
@@ -191,6 +191,17 @@ def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
     return f3, c3
 
 
+def _column_gaps(pts: np.ndarray, column_size: float, tol: float, cap: float):
+    """Empty height above and below every point in its thin xy column (see the package docstring)."""
+    inv = 1.0 / column_size
+    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64)
+    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64)
+    key = cx + (int(cx.max()) + 1) * cy
+    order = np.lexsort((pts[:, 2], key))
+    bounds = K.run_bounds(key[order])
+    return K.column_gaps(pts[:, 2], order, bounds, np.float32(tol), np.float32(cap))
+
+
 def _radius_scale(L, Q, radius, ref_z, flag_tol, out, cols):
     inv = 1.0 / radius
     ext = np.maximum(L.max(axis=0), Q.max(axis=0)).astype(np.float64) * inv
@@ -243,6 +254,9 @@ def compute_voxel_features(
     column_quantile: float = 0.005,
     flag_tolerance: float = 0.02,
     orient: str = "column",
+    gap_column_size: float = 0.15,
+    gap_tolerance: float = 0.05,
+    gap_cap: float = 6.0,
     features=DEFAULT_FEATURES,
     chunk_size: int = 1_000_000,
 ) -> VoxelFeatures:
@@ -257,10 +271,14 @@ def compute_voxel_features(
     features = tuple(features)
     _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quantile, flag_tolerance, orient, features)
     check_param(isinstance(chunk_size, int) and chunk_size > 0, "chunk_size", _FUNC, "an int in [1, inf)", chunk_size)
+    check_param(isinstance(gap_column_size, (int, float)) and gap_column_size > 0, "gap_column_size", _FUNC, "a float in (0, inf)", gap_column_size)
+    check_param(isinstance(gap_tolerance, (int, float)) and gap_tolerance >= 0, "gap_tolerance", _FUNC, "a float in [0, inf)", gap_tolerance)
+    check_param(isinstance(gap_cap, (int, float)) and gap_cap > 0, "gap_cap", _FUNC, "a float in (0, inf)", gap_cap)
     config = dict(
         radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=float(column_size), column_quantile=float(column_quantile),
-        flag_tolerance=float(flag_tolerance), orient=orient, features=features,
+        flag_tolerance=float(flag_tolerance), orient=orient, gap_column_size=float(gap_column_size),
+        gap_tolerance=float(gap_tolerance), gap_cap=float(gap_cap), features=features,
     )
     names = feature_names(radii, features)
     n = len(cloud)
@@ -314,6 +332,14 @@ def compute_voxel_features(
     if "height_below_ceiling" in features:
         out[:, col] = ceil_z - B[:, 2]
         col += 1
+    if "gap_above" in features or "gap_below" in features:
+        above, below = _column_gaps(B, gap_column_size, gap_tolerance, gap_cap)
+        if "gap_above" in features:
+            out[:, col] = above
+            col += 1
+        if "gap_below" in features:
+            out[:, col] = below
+            col += 1
     return VoxelFeatures(FeatureTable(out, names), B, inverse, origin, config)
 
 
@@ -328,6 +354,9 @@ def compute_features(
     column_quantile: float = 0.005,
     flag_tolerance: float = 0.02,
     orient: str = "column",
+    gap_column_size: float = 0.15,
+    gap_tolerance: float = 0.05,
+    gap_cap: float = 6.0,
     features=DEFAULT_FEATURES,
     chunk_size: int = 1_000_000,
 ) -> FeatureTable:
@@ -360,6 +389,10 @@ def compute_features(
     flag_tolerance : float, metres
         A point is on a floor (ceiling) when no neighbour is more than this
         below (above) it.
+    gap_column_size, gap_tolerance, gap_cap : float, metres
+        Thin columns for ``gap_above`` / ``gap_below``: side, the z band
+        counted as the point's own surface, and the value where nothing lies
+        above / below.
     orient : "column" or "cloud"
         Reference the normals are oriented away from: the mid-height of the
         point's column (robust in multi-storey scans), or the cloud's
@@ -387,5 +420,6 @@ def compute_features(
     return compute_voxel_features(
         cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=column_size, column_quantile=column_quantile, flag_tolerance=flag_tolerance,
-        orient=orient, features=features, chunk_size=chunk_size,
+        orient=orient, gap_column_size=gap_column_size, gap_tolerance=gap_tolerance, gap_cap=gap_cap,
+        features=features, chunk_size=chunk_size,
     ).per_point()

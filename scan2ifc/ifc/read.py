@@ -608,12 +608,12 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
         if not rails and geometry and railings and box is not None:
             # free-standing railings count only where their geometry follows a flight (see _record)
             rails = _railings(f, loose, settings, scale, box, rail_cache, geometry, own=False)
-        above = None
+        overhead = None
         if undersides is not None and box is not None:
             mine = {top.id()} | {p.id() for p in parts}
             near = [t for i, t in undersides.items() if i not in mine and len(t)]
-            above = np.concatenate(near) if near else np.zeros((0, 3, 3))
-        records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails, above))
+            overhead = np.concatenate(near) if near else np.zeros((0, 3, 3))
+        records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails, overhead))
     return records
 
 
@@ -778,7 +778,7 @@ def _rail_height(tris: np.ndarray, fl: Flight, *, bin_size: float = 0.1) -> tupl
     return float(np.median(tops)), len(tops)
 
 
-def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), above=None) -> StairRecord:
+def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), overhead=None) -> StairRecord:
     stair_el = top if top.is_a("IfcStair") else None
     notes = []
     # pair geometric flights with flight elements: by the element the treads came from
@@ -885,8 +885,8 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
             value = geo if geo is not None else (Measured(stated) if stated is not None else None)
         if value is not None and (handrail is None or value.value < handrail.value):
             handrail = value  # the lowest rail: the one a minimum height binds
-    if above is not None:
-        clear = [(k, _headroom(fl, above)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
+    if overhead is not None:
+        clear = [(k, _headroom(fl, overhead)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
         clear = [(k, c) for k, c in clear if c is not None]
         if clear:
             k, (value, support) = min(clear, key=lambda kc: kc[1][0])

@@ -541,10 +541,12 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
                 path.append(np.array([c[0], c[1], lnd.elevation + eye]))
         path.append(st_top)
         path.append(np.array([x0 + 0.3, (doors_y[1][0] + doors_y[1][1]) / 2, storey + eye]))
-        look = np.array([*(flights[0].start[:2] + flights[0].direction * flights[0].run * 0.4),
-                         flights[0].rise * 0.3])
-        camera = (np.array([x0 + (0 - x0) * 0.3, flights[0].start[1] + rng.uniform(-0.3, 0.3),
-                            rng.uniform(1.1, 1.6)]), look)
+        # a hand-held depth camera in front of the stair foot, looking down at the lower steps
+        f0 = flights[0]
+        along = f0.run * rng.uniform(0.0, 0.35)
+        look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
+        back = min(rng.uniform(1.0, 2.2), -x0 - 0.3)
+        camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
         # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
         free = (x0 + 0.05, y0 + 0.05, -0.3, y1 - 0.05)
         fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
