@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import pkgutil
 import sys
 import traceback
@@ -117,6 +118,12 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print("scan2ifc: error: out of memory; downsample the scan (--voxel) or process it in tiles", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like: not an error
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 0
     except KeyboardInterrupt:
         print("scan2ifc: interrupted", file=sys.stderr)
         return 130

@@ -332,3 +332,48 @@ def test_revit_feet_attributes_and_missing_psets(tmp_path):
     assert f.riser_height == pytest.approx(0.175, abs=1e-4) and f.going == pytest.approx(0.28, abs=1e-4)
     assert f.width == pytest.approx(1.1, abs=1e-3) and f.sources["width"] == "geometry"
     assert any("disagrees with the geometry" in n for n in rec.notes)
+
+
+def test_headroom_under_a_slab(tmp_path):
+    """A 0.2 m slab whose underside is at 2.6 m over the first 1.02 m of a straight flight
+    (16 x 0.175, going 0.28, from x = 0 up +x): the last pitch-line sample under it is at
+    x = 1.00, where the nosing line is at 0.7 + (0.16 / 0.28) x 0.175 = 0.8 m, so the
+    headroom is 2.6 - 0.8 = 1.8 m (DIN 18065 wants 2.0 m)."""
+    import ifcopenshell
+    import ifcopenshell.api
+    import numpy as np
+
+    from scan2ifc.ifc.read import read_ifc_stairs
+
+    write_ifc = _write_ifc()
+    path = tmp_path / "ours.ifc"
+    write_ifc([_straight()], path)
+    model = ifcopenshell.open(str(path))
+    body = next(c for c in model.by_type("IfcGeometricRepresentationSubContext") if c.ContextIdentifier == "Body")
+    slab = ifcopenshell.api.root.create_entity(model, ifc_class="IfcSlab", name="slab above")
+    rep = ifcopenshell.api.geometry.add_wall_representation(model, context=body, length=2.02, height=0.2, thickness=3.0)
+    ifcopenshell.api.geometry.assign_representation(model, product=slab, representation=rep)
+    matrix = np.eye(4)
+    matrix[:3, 3] = (-1.0, -1.5, 2.6)
+    ifcopenshell.api.geometry.edit_object_placement(model, product=slab, matrix=matrix, is_si=True)
+    ifcopenshell.api.spatial.assign_container(model, products=[slab], relating_structure=model.by_type("IfcBuildingStorey")[0])
+    low = tmp_path / "low.ifc"
+    model.write(str(low))
+    (plain,) = read_ifc_stairs(low)
+    assert plain.headroom is None  # not measured unless asked
+    (rec,) = read_ifc_stairs(low, headroom=True)
+    assert rec.headroom.value == pytest.approx(1.8, abs=1e-6)
+    assert [r.status for r in check_rules(rec, ["din18065-general"]) if r.rule_id.endswith("headroom")] == ["fail"]
+    (free,) = read_ifc_stairs(path, headroom=True)
+    assert free.headroom is None  # nothing above the flight in the model: cannot be decided
+    assert main(["check", str(low), "--headroom", "--code", "din18065-general"]) == 1
+
+
+def test_duplex_headroom_under_the_ceiling():
+    """The level-1 gypsum ceiling (underside 2.657 m) reaches over the foot of each duplex flight."""
+    from scan2ifc.ifc.read import read_ifc_stairs
+
+    for rec in read_ifc_stairs(shared_file("web-ifc-tests", "duplex.ifc"), headroom=True, railings=False):
+        # the ceiling is above the first nosings (0.194 m and up), so the clearance is under 2.657 - 0.194 m
+        assert 2.0 < rec.headroom.value < 2.657 - 0.19375
+        assert [r.status for r in check_rules(rec, ["din18065-general"]) if r.rule_id.endswith("headroom")] == ["pass"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -175,10 +176,26 @@ def test_write_interrupted_midway_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_unknown_read_option():
-    from scan2ifc.errors import ParameterError
-
-    with pytest.raises(ParameterError, match="unknown option 'colums'"):
+    with pytest.raises(TypeError, match="colums"):
         io.read("x.ply", colums="x,y,z")
+
+
+def test_read_settings_are_keyword_arguments():
+    """pipeline.toml's [read] section is read()'s keyword arguments."""
+    import inspect
+
+    params = inspect.signature(io.read).parameters
+    assert [p for p in params if params[p].kind is inspect.Parameter.KEYWORD_ONLY] == [
+        "columns", "delimiter", "skip_rows", "max_memory_bytes",
+    ]
+
+
+def test_text_option_on_a_binary_format_is_ignored_with_a_warning(tmp_path, caplog):
+    p = tmp_path / "a.ply"
+    io.write(PointCloud(np.zeros((2, 3))), p)
+    with caplog.at_level("WARNING", logger="scan2ifc"):
+        assert len(io.read(p, columns="x,y,z")) == 2
+    assert "'columns' option does not apply to PLY files" in caplog.text
 
 
 def test_pipeline_stops_at_bad_input_without_output(tmp_path, capsys):
@@ -197,3 +214,30 @@ def test_pipeline_stops_at_bad_input_without_output(tmp_path, capsys):
         _one_error_line(capsys, path, problem)
         assert not out.exists()
         assert not [f for f in os.listdir(tmp_path) if f.startswith(".stair.ifc")]  # no temporary left
+
+
+@pytest.mark.parametrize(
+    "kw,message",
+    [
+        ({"skip_rows": -1}, "The 'skip_rows' parameter of read must be an int in [0, inf). Got -1 instead."),
+        ({"delimiter": "|"}, "The 'delimiter' parameter of read must be one of"),
+        ({"max_memory_bytes": "lots"}, "The 'max_memory_bytes' parameter of read must be a positive number"),
+        ({"max_memory_bytes": 0}, "The 'max_memory_bytes' parameter"),
+        ({"columns": 3}, "The 'columns' parameter"),
+    ],
+)
+def test_read_settings_are_validated(tmp_path, kw, message):
+    from scan2ifc.errors import ParameterError
+
+    p = tmp_path / "a.xyz"
+    p.write_text("1 2 3\n")
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        io.read(p, **kw)
+
+
+def test_memory_budget_as_a_size_string(tmp_path):
+    p = tmp_path / "a.xyz"
+    p.write_text("1 2 3\n" * 1000)
+    with pytest.raises(ReadError, match="over the memory budget of 1.0 KB"):
+        io.read(p, max_memory_bytes="1000B")
+    assert len(io.read(p, max_memory_bytes="1G")) == 1000

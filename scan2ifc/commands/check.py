@@ -21,6 +21,9 @@ def add_arguments(parser) -> None:
                         help="coverage factor k: indeterminate when value +- k sigma straddles a limit (default 2)")
     parser.add_argument("--no-constraints", action="store_true", help="skip the model's own constraints")
     parser.add_argument("--all", action="store_true", help="list every result, not only the failures")
+    parser.add_argument("--headroom", action="store_true",
+                        help="IFC: measure each flight's headroom under the slabs, beams, ceilings and stairs above "
+                             "(tessellates those elements of the whole model)")
     parser.add_argument("--no-railings", action="store_true",
                         help="IFC: take the railings' stated heights without measuring their geometry (faster)")
 
@@ -31,13 +34,14 @@ def run(args) -> int:
     from ..rules.files import check_file
 
     checks, report = check_file(args.file, args.code or DEFAULT_CODES, coverage=args.coverage,
-                                constraints=not args.no_constraints, railings=not args.no_railings)
+                                constraints=not args.no_constraints, railings=not args.no_railings,
+                                headroom=args.headroom)
     for c in checks:
         flights = "; ".join(f"{f['risers']} x {f['riser_height'] * 1000:.1f} mm, going {f['going'] * 1000:.0f} mm, "
                             f"width {f['width'] * 1000:.0f} mm ({f['source']})" for f in c.flights)
-        shown = c.results if args.all else [r for r in c.results if r.status != "pass"] or []
-        print(render_table(shown, title=f"{c.name} [{c.global_id}]: {flights}", width=0 if args.all else 110,
-                           totals=c.results))
+        shown = c.results if args.all else [r for r in c.results if r.status != "pass"]
+        gid = f" [{c.global_id}]" if c.global_id else ""
+        print(render_table(shown, title=f"{c.name}{gid}: {flights}", width=0 if args.all else 110, totals=c.results))
         print()
     s = report["summary"]
     print(f"{report['status'].upper()}: {len(checks)} stair(s), {s['pass']} passed, {s['fail']} failed, "

@@ -136,6 +136,32 @@ def _options(fmt: Format, opts: dict, func: str) -> dict:
     return kw
 
 
+def _validated(columns, delimiter, skip_rows, max_memory_bytes) -> dict:
+    """The read settings checked once at the public boundary (they may come from a pipeline.toml)."""
+    from ..errors import check_param
+    from ._common import parse_bytes
+    from .text import DELIMITERS
+
+    check_param(
+        columns is None or isinstance(columns, str) or (isinstance(columns, (list, tuple)) and all(isinstance(c, str) for c in columns)),
+        "columns", "read", "a string like 'x,y,z,r,g,b' or a list of column names", columns,
+    )
+    check_param(
+        delimiter is None or delimiter in DELIMITERS, "delimiter", "read",
+        "one of " + ", ".join(repr(d) for d in DELIMITERS if d.strip()), delimiter,
+    )
+    check_param(
+        skip_rows is None or (isinstance(skip_rows, int) and not isinstance(skip_rows, bool) and skip_rows >= 0),
+        "skip_rows", "read", "an int in [0, inf)", skip_rows,
+    )
+    if max_memory_bytes is not None:
+        try:
+            max_memory_bytes = parse_bytes(max_memory_bytes)
+        except (ValueError, TypeError):
+            check_param(False, "max_memory_bytes", "read", "a positive number of bytes or a size like '8G'", max_memory_bytes)
+    return {"columns": columns, "delimiter": delimiter, "skip_rows": skip_rows, "max_memory_bytes": max_memory_bytes}
+
+
 def _as_read_error(path, fmt: Format, exc: Exception) -> ReadError:
     reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     return ReadError(f"{path}: corrupt {fmt.name} file ({reason})")
@@ -144,8 +170,18 @@ def _as_read_error(path, fmt: Format, exc: Exception) -> ReadError:
 _CORRUPT = (ValueError, struct.error, EOFError, UnicodeError, IndexError, KeyError)
 
 
-def read(path, **opts) -> PointCloud:
+def read(
+    path,
+    *,
+    columns: str | None = None,
+    delimiter: str | None = None,
+    skip_rows: int | None = None,
+    max_memory_bytes: int | str | None = None,
+) -> PointCloud:
     """Read a point-cloud file; the format comes from the extension.
+
+    The keyword arguments are the ``[read]`` section of ``pipeline.toml``;
+    options that do not apply to the file's format are ignored with a warning.
 
     Parameters
     ----------
@@ -156,8 +192,9 @@ def read(path, **opts) -> PointCloud:
         ``space``, ``tab``, ``comma``, ``semicolon`` (or the character); detected by default.
     skip_rows : int, optional (text formats)
         Lines to skip at the start of the file.
-    max_memory_bytes : int, optional
-        Refuse files whose arrays would need more; default 60 % of the available memory.
+    max_memory_bytes : int or str, optional
+        Refuse files whose arrays would need more (bytes, or a size like ``"8G"``);
+        default 60 % of the available memory.
 
     Returns
     -------
@@ -173,7 +210,7 @@ def read(path, **opts) -> PointCloud:
         Missing file, directory, unknown extension, corrupt or truncated
         file, no points, non-numeric rows, over the memory budget.
     """
-    _check_options(opts, "read")
+    opts = _validated(columns=columns, delimiter=delimiter, skip_rows=skip_rows, max_memory_bytes=max_memory_bytes)
     path = _check_readable(path)
     fmt = _format_for(path, ReadError)
     kw = _options(fmt, opts, "read")

@@ -287,8 +287,12 @@ def human_bytes(n: float) -> str:
 
 def parse_bytes(text: str | int | float) -> int:
     """``"8G"``, ``"512M"``, ``"2e9"`` or a number -> bytes (powers of 1024 for K/M/G/T)."""
-    if isinstance(text, (int, float)):
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        if not math.isfinite(text) or text <= 0:
+            raise ValueError(f"not a size: {text!r} (must be positive)")
         return int(text)
+    if not isinstance(text, str):
+        raise TypeError(f"not a size: {text!r}")
     s = str(text).strip().upper().rstrip("B").rstrip("I")
     mult = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}.get(s[-1:], 1)
     if mult != 1:

@@ -8,10 +8,14 @@ Each rule returns a :class:`RuleResult` (pass / fail / indeterminate, the value
 with its uncertainty, the limit, its source clause, a sentence). A rule is
 indeterminate when ``value +- coverage * uncertainty`` straddles the limit.
 Codes shipped: see :func:`available_codes` (``templates/codes/*.json``).
+:func:`check_file` checks every stair of an IFC file (read by
+:func:`scan2ifc.ifc.read.read_ifc_stairs`) or params JSON and builds the JSON
+report of ``scan2ifc/schemas/check_report.schema.json``.
 """
 
 from .checks import CHECKS, DEFAULT_CODES, Agreement, StairView, check_rules, stair_view
 from .codes import CodeRule, CodeSet, available_codes, load_code
+from .files import StairCheck, check_file, read_stairs
 from .report import (
     overall_status,
     render_table,
@@ -24,7 +28,7 @@ from .report import (
 from .result import Limit, RuleResult, verdict
 
 __all__ = [
-    "Agreement", "CHECKS", "CodeRule", "CodeSet", "DEFAULT_CODES", "Limit", "RuleResult", "StairView",
-    "available_codes", "check_rules", "load_code", "overall_status", "render_table", "result_to_dict",
+    "Agreement", "CHECKS", "CodeRule", "CodeSet", "DEFAULT_CODES", "Limit", "RuleResult", "StairCheck", "StairView",
+    "available_codes", "check_file", "check_rules", "read_stairs", "load_code", "overall_status", "render_table", "result_to_dict",
     "results_to_json", "results_to_properties", "results_to_rows", "stair_view", "summary", "verdict",
 ]

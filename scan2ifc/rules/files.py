@@ -93,7 +93,8 @@ def read_stairs(path: str | os.PathLike, **ifc_options) -> list:
 
 
 def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *, coverage: float = 2.0,
-               constraints: bool = True, railings: bool = True) -> tuple[list[StairCheck], dict]:
+               constraints: bool = True, railings: bool = True,
+               headroom: bool = False) -> tuple[list[StairCheck], dict]:
     """Check every stair of a file against codes; return the per-stair checks and the JSON report.
 
     Parameters
@@ -102,7 +103,8 @@ def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *,
     codes : code names or code ``.json`` paths (see :func:`scan2ifc.rules.available_codes`).
     coverage : coverage factor k of the verdicts.
     constraints : also check the model's own constraints (code ``"model"``).
-    railings : IFC only: measure the railings' geometry (see :func:`scan2ifc.ifc.read.read_ifc_stairs`).
+    railings, headroom : IFC only: measure the railings' geometry, and the headroom under the
+        elements above (see :func:`scan2ifc.ifc.read.read_ifc_stairs`).
 
     Raises
     ------
@@ -111,7 +113,7 @@ def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *,
     """
     sets = [load_code(c) for c in codes]
     checks = []
-    for k, stair in enumerate(read_stairs(path, railings=railings)):
+    for k, stair in enumerate(read_stairs(path, railings=railings, headroom=headroom)):
         results = check_rules(stair, sets, coverage=coverage, constraints=constraints)
         name = getattr(stair, "name", "") or f"stair {k + 1}"
         checks.append(StairCheck(name, getattr(stair, "global_id", "") or "", stair, tuple(results),
@@ -140,9 +142,19 @@ def build_report(path, checks: Sequence[StairCheck], codes: Sequence[str], cover
             if hasattr(rec, key):
                 entry[key] = getattr(rec, key)
         params = getattr(rec, "parameters", rec)
-        if isinstance(params, StairParameters) and params.total_rise > 0:
-            entry["bottom_elevation"] = params.bottom_elevation.value
-            entry["top_elevation"] = params.top_elevation.value
+        if isinstance(params, StairParameters):
+            if params.total_rise > 0:
+                entry["bottom_elevation"] = params.bottom_elevation.value
+                entry["top_elevation"] = params.top_elevation.value
+            if params.handrail_height is not None:
+                entry["handrail_height"] = params.handrail_height.value
+            entry["landings"] = [{"elevation": l.elevation.value, "outline": [list(p) for p in l.outline],
+                                  "flight_below": l.flight_below, "flight_above": l.flight_above}
+                                 for l in params.landings]
+        elif isinstance(params, StairModel) and params.handrail_height is not None:
+            entry["handrail_height"] = float(params.handrail_height)
+        if getattr(rec, "headroom", None) is not None:
+            entry["headroom"] = rec.headroom.value
         stairs.append(entry)
     return {
         "schema_version": SCHEMA_VERSION,

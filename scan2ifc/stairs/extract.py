@@ -698,8 +698,10 @@ class _Context:
         gaps = np.asarray([g for g in gaps if g > 0])
         if len(gaps) == 0:
             raise ExtractionError(f"{self.source}: no rise between the patches")
-        small = gaps[gaps <= 1.5 * gaps.min()]
-        h = float(np.median(small))
+        # the typical single step: the median of the plausible gaps (a stray
+        # half-height patch must not set the unit)
+        plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
+        h = float(np.median(plausible)) if len(plausible) else float(np.median(gaps))
         # refine with every gap divided by its whole number of risers
         m = np.maximum(1, np.round(gaps / h))
         return float(gaps.sum() / m.sum())
@@ -987,21 +989,14 @@ class _Context:
             # a handrail stands 0.5-1.5 m above the pitch line; rails of the
             # storey above over the same plan are not this flight's
             plausible = (h > 0.3) & (h < 1.5)
-            h, tt = h[plausible], t[sel][plausible]
+            h = h[plausible]
             if len(h) < 20:
                 continue
-            # the top of the rail, less half the rail's thickness (read off the
-            # width of its top face, rail by rail across the flight): the rail's
-            # centre line, the height a design gives
+            # the rail's centre line: the median of the points in the rail-sized
+            # band under its top (its sides, seen from either station; balusters
+            # end below the centre and barely reach into the band)
             top = float(np.quantile(h, 0.995))
-            face = np.sort(tt[h >= top - 0.015])
-            if len(face) >= 6:
-                parts = np.split(face, np.flatnonzero(np.diff(face) > 0.1) + 1)
-                widths = [np.subtract(*np.quantile(p_, [0.95, 0.05])) / 0.9 for p_ in parts if len(p_) >= 5]
-                thickness = float(np.clip(np.median(widths), 0.02, 0.08)) if widths else 0.04
-            else:
-                thickness = 0.04
-            values.append((top - 0.5 * thickness, int(sel.sum())))
+            values.append((float(np.median(h[h >= top - 0.045])), int(sel.sum())))
         if not values:
             return None
         v = np.array([a for a, _ in values])

@@ -52,13 +52,14 @@ class ScannerModel:
     range_noise_growth: float  # noise sigma grows by this factor per metre (tls, mobile) or * r^2 (rgbd)
     fov_h: float = 360.0
     fov_v: float = 150.0
+    noise_floor: float = 0.0  # the range noise is at least this, whatever ``noise`` asks for
 
 
 SCANNERS = {
     # phase-based TLS (FARO Focus-like): 300 degrees vertical, 0.6-70 m
     "tls": ScannerModel(-60.0, 90.0, 0.6, 70.0, 0.5, 0.002, 0.002, 0.01),
     # handheld / backpack SLAM scanner: sparse, noisier, drifting poses
-    "mobile": ScannerModel(-50.0, 90.0, 0.5, 30.0, 0.8, 0.01, 0.006, 0.03),
+    "mobile": ScannerModel(-80.0, 90.0, 0.5, 30.0, 0.8, 0.006, 0.006, 0.03, noise_floor=0.008),
     # RGB-D camera (Kinect v2-like time-of-flight depth frame): 70.6 x 60 degrees, 0.5-4.5 m,
     # many flying pixels at depth edges
     "rgbd": ScannerModel(-30.0, 30.0, 0.5, 4.5, 0.7, 0.005, 0.0, 0.0025, fov_h=70.6, fov_v=60.0),
@@ -147,46 +148,52 @@ class _Caster:
         return t, tri, nrm
 
 
-def _mixed_pixels(t: np.ndarray, tri: np.ndarray, valid: np.ndarray, wrap: bool, prob: float, rng):
+def _shift(a, axis, shift, wrap, fill):
+    """``a`` moved so that element i holds the neighbour i + shift along ``axis``."""
+    if wrap:
+        return np.roll(a, -shift, axis=axis)
+    out = np.full_like(a, fill)
+    src = [slice(None)] * a.ndim
+    dst = [slice(None)] * a.ndim
+    if shift > 0:
+        src[axis], dst[axis] = slice(shift, None), slice(None, -shift)
+    else:
+        src[axis], dst[axis] = slice(None, shift), slice(-shift, None)
+    out[tuple(dst)] = a[tuple(src)]
+    return out
+
+
+def _mixed_pixels(t, tri, valid, dirs, normals, wrap: bool, prob: float, rng):
     """Mixed pixels at depth edges of one station's range image (h, w).
 
-    A foreground pixel whose neighbour lies much farther returns, with
-    probability ``prob``, a range between the two; it takes the class of
-    whichever surface it lands nearer to. Returns new t, triangle, and the mask
-    of mixed pixels.
+    A pixel is at a depth edge when a neighbouring ray hits a surface well
+    behind the plane of the pixel's own surface (a grazing wall is not an
+    edge, the rim of a tread in front of the wall behind it is). With
+    probability ``prob`` such a pixel returns a range between the two; it takes
+    the class of whichever surface it lands nearer to. Returns new t, triangle
+    and the mask of mixed pixels.
     """
-    h, w = t.shape
-    tt = np.where(valid, t, np.nan)
-    partner_t = np.full_like(t, np.nan)
+    tt = np.where(valid, t, np.nan).astype(np.float64)
+    pts = dirs * tt[..., None]
+    partner_t = np.full(t.shape, np.nan)
     partner_tri = np.full(tri.shape, -1, np.int64)
     for axis, shift in ((1, 1), (1, -1), (0, 1), (0, -1)):
-        if axis == 1 and not wrap:
-            nb = np.full_like(tt, np.nan)
-            nbt = np.full(tri.shape, -1, np.int64)
-            if shift == 1:
-                nb[:, :-1], nbt[:, :-1] = tt[:, 1:], tri[:, 1:]
-            else:
-                nb[:, 1:], nbt[:, 1:] = tt[:, :-1], tri[:, :-1]
-        elif axis == 1:
-            nb, nbt = np.roll(tt, -shift, axis=1), np.roll(tri, -shift, axis=1)
-        else:
-            nb = np.full_like(tt, np.nan)
-            nbt = np.full(tri.shape, -1, np.int64)
-            if shift == 1:
-                nb[:-1], nbt[:-1] = tt[1:], tri[1:]
-            else:
-                nb[1:], nbt[1:] = tt[:-1], tri[:-1]
+        w = wrap and axis == 1
+        nb_t = _shift(tt, axis, shift, w, np.nan)
+        nb_p = _shift(pts, axis, shift, w, np.nan)
+        nb_tri = _shift(tri, axis, shift, w, -1)
         with np.errstate(invalid="ignore"):
-            jump = (nb - tt) > np.maximum(0.08, 0.04 * tt)
-        take = jump & np.isnan(partner_t)
-        partner_t[take] = nb[take]
-        partner_tri[take] = nbt[take]
+            off_plane = np.abs(np.einsum("...k,...k->...", nb_p - pts, normals))
+            edge = (nb_t > tt) & (off_plane > np.maximum(0.05, 0.01 * tt))
+        take = edge & np.isnan(partner_t)
+        partner_t[take] = nb_t[take]
+        partner_tri[take] = nb_tri[take]
     edge = ~np.isnan(partner_t)
     mixed = edge & (rng.random(t.shape) < prob)
-    u = rng.random(t.shape).astype(np.float32)
-    t2 = t.copy()
+    u = rng.random(t.shape)
+    t2 = t.astype(np.float64).copy()
     tri2 = tri.copy()
-    t2[mixed] = t[mixed] + u[mixed] * (partner_t[mixed] - t[mixed])
+    t2[mixed] = tt[mixed] + u[mixed] * (partner_t[mixed] - tt[mixed])
     far = mixed & (u > 0.5)
     tri2[far] = partner_tri[far]
     return t2, tri2, mixed
@@ -350,17 +357,19 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         t_img = t.reshape(shape)
         tri_img = tri.reshape(shape)
         if p_mixed > 0:
-            t_m, tri_m, mixed = _mixed_pixels(t_img, tri_img, valid.reshape(shape), wrap, p_mixed, rng)
-            t, tri, mixed = t_m.reshape(-1), tri_m.reshape(-1), mixed.reshape(-1)
+            t_m, tri_m, mixed = _mixed_pixels(t_img, tri_img, valid.reshape(shape), d.reshape(*shape, 3),
+                                              nrm.reshape(*shape, 3), wrap, p_mixed, rng)
+            t, tri = t_m.reshape(-1), tri_m.reshape(-1)
         keep = np.flatnonzero(valid)
         t, tri, nrm, d = t[keep].astype(np.float64), tri[keep], nrm[keep], d[keep].astype(np.float64)
         cos_inc = np.abs(np.einsum("ij,ij->i", nrm.astype(np.float64), d))
         cos_inc = np.clip(cos_inc, 0.02, 1.0)
         # range noise: grows with range (and with r^2 for a depth camera) and at grazing incidence
+        base_noise = max(noise, model.noise_floor)
         if mode == "rgbd":
-            sigma = noise + model.range_noise_growth * t ** 2
+            sigma = base_noise + model.range_noise_growth * t ** 2
         else:
-            sigma = noise * (1.0 + model.range_noise_growth * t)
+            sigma = base_noise * (1.0 + model.range_noise_growth * t)
         sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc))
         t_noisy = t + rng.normal(0.0, 1.0, len(t)) * sigma
         # stray returns (multipath, dust, a passer-by): mostly a little in front of or

@@ -524,7 +524,8 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
     # stations: bottom floor in front of the stair, the top floor at the arrival, the landings
     taken = []
     if design is not None:
-        st0 = np.array([x0 + (0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), eye])
+        # (the floor in front of the stair, x < fx0, has the slab above it)
+        st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), eye])
         ea = last.end[:2] + d_last * min(1.0, 0.5 * m_end)
         st_top = np.array([ea[0], ea[1], storey + eye])
         stations += [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + eye]) for l in landings]
@@ -545,10 +546,10 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         f0 = flights[0]
         along = f0.run * rng.uniform(0.0, 0.35)
         look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
-        back = min(rng.uniform(1.0, 2.2), -x0 - 0.3)
+        back = min(rng.uniform(1.0, 2.2), f0.start[0] - x0 - 0.3)
         camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
         # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
-        free = (x0 + 0.05, y0 + 0.05, -0.3, y1 - 0.05)
+        free = (x0 + 0.05, y0 + 0.05, fx0 - 0.3, y1 - 0.05)
         fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
               (x0 - 0.1, doors_y[0][0] - 0.6, x0 + 1.2, doors_y[0][1] + 0.6)]
         fp += [(fx0, fy0, fx1, fy1)]

@@ -1,0 +1,183 @@
+"""Benchmark: stair parameter extraction, our "planes" method against the thesis baseline.
+
+Simulates TLS scans of every stair type (rotated, far from the origin, two-stair
+and stair-free scenes included) with :func:`scan2ifc.synth.simulate`, extracts
+the stairs from the ground-truth labels with both methods, and prints side by
+side: detection rate, stairs invented, stair type right, risers-count exact
+rate per flight, mean absolute error of riser height, going, width, landing
+elevation and storey elevations.
+
+    python benchmarks/bench_extraction.py              # 34 scenes
+    python benchmarks/bench_extraction.py --quick      # 10 scenes
+    python benchmarks/bench_extraction.py --noise 0.005 --n-points 300000
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from scan2ifc.stairs import extract_stairs
+from scan2ifc.synth import simulate
+from scan2ifc.types import stair_parameters_from_dict
+
+TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_quarter_turn", "three_quarter_turn")
+METHODS = ("planes", "thesis")
+
+
+def scenes(quick: bool):
+    """(name, simulate kwargs) of the benchmark scenes."""
+    out = []
+    seeds = (1, 2) if quick else (1, 2, 3, 4)
+    for i, t in enumerate(TYPES):
+        for j, seed in enumerate(seeds):
+            turn = "left" if (i + j) % 2 == 0 else "right"
+            out.append((f"{t}-{turn}-{seed}", dict(stair_type=t, turn=turn, seed=seed)))
+    extra = [("two_stairs-half-11", dict(stair_type="half_turn", turn="left", seed=11, two_stairs=True)),
+             ("two_stairs-straight-12", dict(stair_type="straight", turn="left", seed=12, two_stairs=True)),
+             ("two_stairs-quarter-13", dict(stair_type="quarter_turn", turn="right", seed=13, two_stairs=True))]
+    negatives = [(f"none-{s}", dict(stair_type="none", seed=s)) for s in (21, 22, 23, 24)]
+    if quick:
+        extra, negatives = extra[:1], negatives[:1]
+    return out + extra + negatives
+
+
+def _anchor(stair) -> np.ndarray:
+    pts = [f.start[:2] for f in stair.flights] + [f.end[:2] for f in stair.flights]
+    return np.mean(np.array(pts, float), axis=0)
+
+
+def match(truths, found, max_dist=2.0):
+    """Greedy pairs (truth, found) by the plan distance of their flight ends."""
+    pairs, used = [], set()
+    for t in truths:
+        best, best_d = None, max_dist
+        for k, f in enumerate(found):
+            if k in used:
+                continue
+            d = float(np.linalg.norm(_anchor(t) - _anchor(f)))
+            if d < best_d:
+                best, best_d = k, d
+        if best is not None:
+            used.add(best)
+            pairs.append((t, found[best]))
+    return pairs, len(found) - len(used)
+
+
+def score(stats, truth, meas):
+    stats["type_ok"].append(truth.stair_type == meas.stair_type)
+    stats["flights_ok"].append(len(truth.flights) == len(meas.flights))
+    stats["bottom"].append(abs(truth.bottom_elevation.value - meas.bottom_elevation.value))
+    stats["top"].append(abs(truth.top_elevation.value - meas.top_elevation.value))
+    for k, tf in enumerate(truth.flights):
+        mf = meas.flights[k] if k < len(meas.flights) and len(truth.flights) == len(meas.flights) else None
+        stats["risers_exact"].append(mf is not None and mf.risers == tf.risers)
+        if mf is None:
+            continue
+        if mf.risers == tf.risers:
+            stats["riser"].extend(abs(a - b) for a, b in zip(mf.riser_heights, tf.riser_heights))
+            stats["going"].extend(abs(a - b) for a, b in zip(mf.goings, tf.goings))
+        else:  # count wrong: compare the flight's means
+            stats["riser"].append(abs(mf.riser_height.value - tf.riser_height.value))
+            stats["going"].append(abs(mf.going.value - tf.going.value))
+        stats["width"].append(abs(mf.width.value - tf.width.value))
+        ang = math.degrees(math.acos(max(-1.0, min(1.0, float(np.dot(mf.direction, tf.direction))))))
+        stats["direction"].append(ang)
+        stats["start"].append(float(np.linalg.norm(np.subtract(mf.start, tf.start))))
+    if len(truth.landings) == len(meas.landings):
+        for tl, ml in zip(truth.landings, meas.landings):
+            stats["landing"].append(abs(tl.elevation.value - ml.elevation.value))
+    else:
+        stats["landing_missing"].append(abs(len(truth.landings) - len(meas.landings)))
+    if truth.handrail_height is not None and meas.handrail_height is not None:
+        stats["handrail"].append(abs(truth.handrail_height.value - meas.handrail_height.value))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="10 scenes instead of 34")
+    ap.add_argument("--n-points", type=int, default=500_000)
+    ap.add_argument("--noise", type=float, default=0.003)
+    ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
+    args = ap.parse_args(argv)
+
+    stats = {m: defaultdict(list) for m in METHODS}
+    counts = {m: defaultdict(int) for m in METHODS}
+    times = {m: 0.0 for m in METHODS}
+    todo = scenes(args.quick)
+    t_sim = 0.0
+    for name, kw in todo:
+        t0 = time.perf_counter()
+        scan = simulate(n_points=args.n_points, noise=args.noise, mode="tls", **kw)
+        t_sim += time.perf_counter() - t0
+        truths = [stair_parameters_from_dict(d) for d in scan.truth["stairs"]]
+        labels = scan.cloud.attributes["label"]
+        for m in METHODS:
+            t0 = time.perf_counter()
+            found = extract_stairs(scan.cloud, labels, method=m)
+            times[m] += time.perf_counter() - t0
+            pairs, invented = match(truths, found)
+            counts[m]["truth"] += len(truths)
+            counts[m]["found"] += len(pairs)
+            counts[m]["invented"] += invented
+            if not truths:
+                counts[m]["negative_scenes"] += 1
+                counts[m]["negative_clean"] += int(len(found) == 0)
+            for t, f in pairs:
+                score(stats[m], t, f)
+            if args.verbose:
+                desc = "; ".join(
+                    f"{f.stair_type} " + "/".join(f"{fl.risers}r {fl.riser_height.value:.4f} {fl.going.value:.4f} {fl.width.value:.3f}" for fl in f.flights)
+                    for _, f in pairs
+                )
+                tdesc = "; ".join(
+                    f"{t.stair_type} " + "/".join(f"{fl.risers}r {fl.riser_height.value:.4f} {fl.going.value:.4f} {fl.width.value:.3f}" for fl in t.flights)
+                    for t in truths
+                )
+                print(f"{name:<28} {m:<7} found {len(pairs)}/{len(truths)} invented {invented} | {desc} | truth {tdesc}", flush=True)
+
+    def mae(m, key, scale=1000.0):
+        v = stats[m][key]
+        return f"{scale * float(np.mean(v)):8.1f}" if v else "     n/a"
+
+    def rate(m, key):
+        v = stats[m][key]
+        return f"{100.0 * float(np.mean(v)):7.1f}%" if v else "     n/a"
+
+    print()
+    print(f"{len(todo)} scenes (TLS, noise {args.noise * 1000:.1f} mm, {args.n_points} points), "
+          f"{counts['planes']['truth']} staircases, {counts['planes']['negative_scenes']} without a stair; simulation {t_sim:.0f} s")
+    print(f"{'':34}{'planes':>10}{'thesis':>10}{'ratio':>9}")
+
+    def row(label, a, b, ratio=True):
+        try:
+            r = f"{float(b) / float(a):8.1f}x" if ratio and float(a) > 0 else ""
+        except ValueError:
+            r = ""
+        print(f"{label:<34}{a:>10}{b:>10}{r:>9}")
+
+    det = {m: f"{100.0 * counts[m]['found'] / max(counts[m]['truth'], 1):.1f}%" for m in METHODS}
+    row("staircases found", det["planes"], det["thesis"], ratio=False)
+    row("stairs invented (all scenes)", str(counts["planes"]["invented"]), str(counts["thesis"]["invented"]), ratio=False)
+    neg = {m: f"{counts[m]['negative_clean']}/{counts[m]['negative_scenes']}" for m in METHODS}
+    row("negative scenes with no stair", neg["planes"], neg["thesis"], ratio=False)
+    row("stair type right", rate("planes", "type_ok").strip(), rate("thesis", "type_ok").strip(), ratio=False)
+    row("flight count right", rate("planes", "flights_ok").strip(), rate("thesis", "flights_ok").strip(), ratio=False)
+    row("risers count exact (per flight)", rate("planes", "risers_exact").strip(), rate("thesis", "risers_exact").strip(), ratio=False)
+    for label, key in (("riser height MAE [mm]", "riser"), ("going MAE [mm]", "going"), ("width MAE [mm]", "width"),
+                       ("landing elevation MAE [mm]", "landing"), ("bottom storey MAE [mm]", "bottom"),
+                       ("top storey MAE [mm]", "top"), ("flight start MAE [mm]", "start"), ("handrail height MAE [mm]", "handrail")):
+        row(label, mae("planes", key).strip(), mae("thesis", key).strip())
+    row("direction MAE [deg]", mae("planes", "direction", 1.0).strip(), mae("thesis", "direction", 1.0).strip())
+    row("landings missed or extra", str(sum(stats["planes"]["landing_missing"])), str(sum(stats["thesis"]["landing_missing"])), ratio=False)
+    row("extraction time [s]", f"{times['planes']:.1f}", f"{times['thesis']:.1f}", ratio=False)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
