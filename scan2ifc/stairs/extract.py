@@ -415,16 +415,29 @@ class _Context:
         out.sort(key=lambda p: p.elevation)
         return out
 
-    def _turns(self, a: Patch, b: Patch) -> bool:
-        """Whether the flight turns between consecutive treads ``a`` and ``b``:
-        their long axes cross, or ``b`` lies beside ``a`` rather than behind it."""
-        reliable = min(a.support, b.support) >= 30 and min(a.major / max(a.minor, 1e-3), b.major / max(b.minor, 1e-3)) >= 2.0
-        if reliable:
-            cosang = abs(float(a.axes[0] @ b.axes[0]))
+    def _reliable(self, p: Patch) -> bool:
+        """A tread patch whose orientation can be trusted: enough points, clearly longer than deep."""
+        return p.support >= 30 and p.major >= 2.0 * max(p.minor, 1e-3) and p.major >= 0.4
+
+    def _turns(self, flight: list[int], b: Patch) -> bool:
+        """Whether the flight (its treads so far) turns before tread ``b``: the
+        long axes cross, or ``b`` lies beside the flight's line rather than on it."""
+        P = self.patches
+        a = P[flight[-1]]
+        good = [P[i] for i in flight if self._reliable(P[i])]
+        if self._reliable(b) and good:
+            cosang = abs(float(good[-1].axes[0] @ b.axes[0]))
             if cosang < math.cos(math.radians(35)):
                 return True
-        lateral = abs(float((b.centroid - a.centroid) @ a.axes[0]))
-        return lateral > 0.75 * max(a.major, b.major)
+        if not good:
+            return False
+        # the flight's line: the run direction pooled over its reliable treads
+        d = _pooled_minor_axis([self.pts[p.index, :2] for p in good])
+        if d is None:
+            return False
+        n = np.array([-d[1], d[0]])
+        width = float(np.median([p.major for p in good]))
+        return abs(float((b.centroid - a.centroid) @ n)) > 0.75 * width
 
     def _landing_between(self, a: Patch, b: Patch, used: set) -> int | None:
         """The biggest unchained patch between treads ``a`` and ``b`` in elevation and near both in plan."""
@@ -489,7 +502,7 @@ class _Context:
         for start, treads, arrival in flights_nodes:
             cur_start, cur = start, []
             for ti, t in enumerate(treads):
-                if cur and self._turns(P[cur[-1]], P[t]):
+                if cur and self._turns(cur, P[t]):
                     landing = self._landing_between(P[cur[-1]], P[t], used)
                     if landing is None:
                         landing = self._virtual_landing(cur, list(treads[ti:]), h_ref)
