@@ -1,6 +1,6 @@
 """Regenerate the sample scans in samples/: clouds (LAZ), truth JSON and pictures.
 
-    python scripts/make_samples.py [--out samples] [--points 450000]
+    python scripts/make_samples.py [--out samples] [--points 600000]
 
 Each sample is a simulated TLS scan (scan2ifc.synth.simulate) with a fixed
 seed, so the files are reproducible.
@@ -9,7 +9,6 @@ seed, so the files are reproducible.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -30,8 +29,9 @@ SAMPLES = {
     "half_turn": dict(stair_type="half_turn", turn="left", seed=7, storey_height=3.6, width=1.3),
     # like TUM-F0: three flights, +x, -y, -x, two landings
     "two_quarter_turn": dict(stair_type="two_quarter_turn", turn="right", seed=5, storey_height=4.2, width=1.4),
+    # two stairwells share the points: give it more (still under 10 MB)
     "two_stairs": dict(stair_type="half_turn", seed=21, two_stairs=True, second_stair_type="quarter_turn",
-                       storey_height=3.3),
+                       storey_height=3.3, n_points=1_000_000),
 }
 
 CLASS_COLORS = {
@@ -139,7 +139,7 @@ def plot_scan(scan, path, title: str = "") -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "samples"))
-    ap.add_argument("--points", type=int, default=450_000)
+    ap.add_argument("--points", type=int, default=600_000)
     ap.add_argument("--only", nargs="*", default=None)
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -148,7 +148,8 @@ def main(argv=None) -> int:
         if args.only and name not in args.only:
             continue
         t0 = time.perf_counter()
-        scan = simulate(n_points=args.points, **kw)
+        kw = dict(kw)
+        scan = simulate(n_points=kw.pop("n_points", args.points), **kw)
         write_laz(scan.cloud, out / f"{name}.laz")
         write_truth(scan.truth, out / f"{name}.truth.json")
         types = ", ".join(s["stair_type"] for s in scan.truth["stairs"])

@@ -353,7 +353,7 @@ def test_rgbd_sensor_frame_is_not_levelled_and_the_pose_links_it_to_the_truth():
 
 
 def test_truth_file_round_trip_and_schema(tmp_path):
-    import jsonschema
+    jsonschema = pytest.importorskip("jsonschema")
 
     scan = simulate("three_quarter_turn", seed=6, n_points=10_000)
     path = write_truth(scan.truth, tmp_path / "t.json")
@@ -405,3 +405,23 @@ def test_cli_simulate(tmp_path):
     assert truth["stairs"][0]["stair_type"] == "QUARTER_TURN_STAIR"
     assert len(truth["scene"]["stations"]) == 3
     assert main(["simulate", "--type", "bogus", "-o", str(ply)]) == 2
+
+
+def test_shipped_samples_match_their_truth_schema():
+    jsonschema = pytest.importorskip("jsonschema")
+    from pathlib import Path
+
+    samples = Path(__file__).resolve().parents[1] / "samples"
+    truths = sorted(samples.glob("*.truth.json"))
+    if not truths:
+        pytest.skip("no samples/ in this checkout")
+    schema = json.loads(schema_path().read_text())
+    names = set()
+    for t in truths:
+        data = read_truth(t)
+        jsonschema.validate(data, schema)
+        cloud = t.with_name(t.name.replace(".truth.json", ".laz"))
+        assert cloud.is_file() and cloud.stat().st_size < 10e6
+        assert t.with_name(t.name.replace(".truth.json", ".png")).is_file()
+        names.add(t.name.split(".")[0])
+    assert {"straight", "half_turn", "two_quarter_turn", "two_stairs"} <= names

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import Label
-from ..errors import check_param
+from ..errors import Scan2IfcError, check_param
 from ..progress import progress
 from ..types import PointCloud
 
@@ -59,10 +59,10 @@ SCANNERS = {
     # phase-based TLS (FARO Focus-like): 300 degrees vertical, 0.6-70 m
     "tls": ScannerModel(-60.0, 90.0, 0.6, 70.0, 0.5, 0.002, 0.002, 0.01),
     # handheld / backpack SLAM scanner: sparse, noisier, drifting poses
-    "mobile": ScannerModel(-80.0, 90.0, 0.5, 30.0, 0.8, 0.006, 0.006, 0.03, noise_floor=0.008),
+    "mobile": ScannerModel(-80.0, 90.0, 0.5, 30.0, 0.3, 0.006, 0.006, 0.03, noise_floor=0.008),
     # RGB-D camera (Kinect v2-like time-of-flight depth frame): 70.6 x 60 degrees, 0.5-4.5 m,
     # many flying pixels at depth edges
-    "rgbd": ScannerModel(-30.0, 30.0, 0.5, 4.5, 0.7, 0.005, 0.0, 0.0025, fov_h=70.6, fov_v=60.0),
+    "rgbd": ScannerModel(-30.0, 30.0, 0.5, 4.5, 0.7, 0.005, 0.0, 0.0008, fov_h=70.6, fov_v=60.0),
 }
 
 
@@ -119,7 +119,13 @@ class _Caster:
     """Open3D's RaycastingScene over a float32 local mesh (imported lazily)."""
 
     def __init__(self, local_vertices: np.ndarray, triangles: np.ndarray):
-        import open3d as o3d  # lazy: the core of scan2ifc works without Open3D
+        try:
+            import open3d as o3d  # lazy: the core of scan2ifc works without Open3D
+        except (ImportError, OSError) as exc:
+            raise Scan2IfcError(
+                f"the virtual scanner needs Open3D ({exc}); install it with 'pip install open3d' "
+                "(on Linux it also needs libusb-1.0)"
+            ) from None
 
         self._o3d = o3d
         self.scene = o3d.t.geometry.RaycastingScene()
@@ -197,6 +203,18 @@ def _mixed_pixels(t, tri, valid, dirs, normals, wrap: bool, prob: float, rng):
     far = mixed & (u > 0.5)
     tri2[far] = partner_tri[far]
     return t2, tri2, mixed
+
+
+def _texture(local: np.ndarray) -> np.ndarray:
+    """A deterministic surface texture factor around 1 (n,) from the position:
+    blotches of 0.3 m and grain of 3 cm, as paint, concrete and wood show."""
+    out = np.ones(len(local))
+    for size, amp in ((0.3, 0.05), (0.03, 0.035)):
+        ijk = np.floor(local / size).astype(np.int64)
+        h = (ijk[:, 0] * 73856093) ^ (ijk[:, 1] * 19349663) ^ (ijk[:, 2] * 83492791)
+        h = (h * 2654435761) & 0xFFFF
+        out += amp * (h / 32767.5 - 1.0)
+    return out
 
 
 def _default_origin(vertices: np.ndarray) -> np.ndarray:
@@ -370,7 +388,10 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
             sigma = base_noise + model.range_noise_growth * t ** 2
         else:
             sigma = base_noise * (1.0 + model.range_noise_growth * t)
-        sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc))
+        # weaker returns (grazing incidence, dark surfaces) range worse
+        base = colors[np.maximum(tri, 0)].astype(np.float32)
+        albedo = 0.15 + 0.75 * _luminance(base)
+        sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc)) * np.sqrt(0.6 / albedo)
         t_noisy = t + rng.normal(0.0, 1.0, len(t)) * sigma
         # stray returns (multipath, dust, a passer-by): mostly a little in front of or
         # behind the surface, some anywhere along the ray
@@ -392,14 +413,12 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         lab[stray] = outlier_label
         ins[stray] = 0
         tri32[stray] = -1
-        base = colors[np.maximum(tri, 0)].astype(np.float32)
         # room light from above: horizontal faces lit evenly, walls a bit darker, a
         # per-station exposure; the laser's own incidence does not light the photo
         nz = np.abs(nrm[:, 2])
-        shade = (0.78 + 0.17 * nz) * rng.uniform(0.92, 1.08)
+        shade = (0.78 + 0.17 * nz) * rng.uniform(0.92, 1.08) * _texture(local)
         rgb = base * shade[:, None] + rng.normal(0.0, 4.0, (len(t), 3))
         rgb[stray] = rng.uniform(0, 255, (int(stray.sum()), 3))
-        albedo = 0.15 + 0.75 * _luminance(base)
         inten = albedo * (0.2 + 0.8 * cos_inc) / (1.0 + (t / 35.0) ** 2) + rng.normal(0.0, 0.015, len(t))
         inten[stray] *= 0.3
         xs.append(local)

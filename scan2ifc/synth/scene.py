@@ -17,13 +17,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
 from ..constants import Label
 from ..errors import check_param
-from ..types import Flight, Landing, StairParameters
+from ..types import StairParameters
 from . import staircase as sc
 from ._mesh import MeshBuilder
 
@@ -173,7 +172,8 @@ def _rect_cells(outer, holes, keep=()):
 def _wall(mb: MeshBuilder, axis: str, c0: float, c1: float, s0: float, s1: float, z0: float, z1: float,
           doors=(), color=(220, 220, 215)) -> None:
     """A wall running along ``axis`` ('x' or 'y') from s0 to s1, occupying [c0, c1]
-    across, from z0 to z1, with door openings (d0, d1, height) along it."""
+    across, from z0 to z1, with openings along it: doors (d0, d1, height) and
+    windows (d0, d1, sill, head), heights above z0."""
     def box(a0, a1, b0, b1):
         if axis == "x":
             mb.box((a0, c0, b0), (a1, c1, b1), Label.WALL, 0, color)
@@ -181,14 +181,33 @@ def _wall(mb: MeshBuilder, axis: str, c0: float, c1: float, s0: float, s1: float
             mb.box((c0, a0, b0), (c1, a1, b1), Label.WALL, 0, color)
 
     cur = s0
-    for d0, d1, dh in sorted(doors):
-        d0, d1 = max(d0, s0), min(d1, s1)
-        if d1 <= d0:
+    for opening in sorted(doors):
+        d0, d1 = max(opening[0], s0), min(opening[1], s1)
+        sill, head = (0.0, opening[2]) if len(opening) == 3 else (opening[2], opening[3])
+        if d1 <= d0 or d0 < cur:
             continue
         box(cur, d0, z0, z1)
-        box(d0, d1, z0 + dh, z1)  # lintel
+        if sill > 0:
+            box(d0, d1, z0, z0 + sill)
+        box(d0, d1, z0 + head, z1)  # lintel
         cur = d1
     box(cur, s1, z0, z1)
+
+
+def _window_frame(mb: MeshBuilder, axis: str, c0: float, c1: float, d0: float, d1: float, z0: float,
+                  z1: float, color) -> None:
+    """A window frame (mullions and transoms) in a wall opening; the glass lets the laser through."""
+    f = 0.05
+    cm = (c0 + c1) / 2
+    parts = [(d0, d0 + f, z0, z1), (d1 - f, d1, z0, z1), (d0, d1, z0, z0 + f), (d0, d1, z1 - f, z1)]
+    if d1 - d0 > 1.0:
+        m = (d0 + d1) / 2
+        parts.append((m - f / 2, m + f / 2, z0, z1))
+    for a0, a1, b0, b1 in parts:
+        if axis == "x":
+            mb.box((a0, cm - 0.03, b0), (a1, cm + 0.03, b1), Label.WALL, 0, color)
+        else:
+            mb.box((cm - 0.03, a0, b0), (cm + 0.03, a1, b1), Label.WALL, 0, color)
 
 
 def _door_leaf(mb: MeshBuilder, hinge, closed_dir, open_dir, width: float, z0: float, height: float,
@@ -416,6 +435,39 @@ def _guard_rails(mb: MeshBuilder, rng, holes, arrival, room, z: float, instance:
                         mb.beam(P0 + up * h, P1 + up * h, 0.025, lab, instance, col)
 
 
+def _landing_clutter(mb: MeshBuilder, rng, landing, flights) -> None:
+    """Something standing on a landing (a plant pot, a box, a bin), clear of the flights'
+    ends and of the landing's centre (where a scanner stands)."""
+    poly = np.asarray(landing.outline)
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    centre = poly.mean(axis=0)
+    for _ in range(30):
+        r = rng.uniform(0.12, 0.22)
+        p = rng.uniform(lo + r + 0.05, hi - r - 0.05)
+        if np.any(lo + r + 0.05 > hi - r - 0.05) or np.linalg.norm(p - centre) < 0.45 + r:
+            continue
+        near = False
+        for f in flights:
+            q = f.plan_rect()
+            a = (p - q[0]) @ f.direction
+            c = (p - q[0]) @ f.left
+            if -0.45 - r < a < f.run + 0.45 + r and -r - 0.05 < c < f.width + r + 0.05:
+                near = True
+        if near:
+            continue
+        z = landing.elevation
+        if rng.random() < 0.5:  # a pot with a plant
+            mb.cylinder(p, r, z, z + rng.uniform(0.3, 0.5), Label.FURNITURE, 0, _jitter_color(rng, (150, 80, 50), 15))
+            top = z + 0.5
+            mb.cylinder(p, r * 1.4, top, top + rng.uniform(0.3, 0.7), Label.FURNITURE, 0,
+                        _jitter_color(rng, (60, 110, 50), 15), sides=9)
+        else:  # a box or a bin
+            h = rng.uniform(0.3, 0.8)
+            mb.box((p[0] - r, p[1] - r, z), (p[0] + r, p[1] + r, z + h), Label.FURNITURE, 0,
+                   _jitter_color(rng, FURNITURE_COLORS[rng.integers(len(FURNITURE_COLORS))], 12))
+        return
+
+
 # ---------------------------------------------------------------------- stairwell
 @dataclass
 class _Stairwell:
@@ -430,8 +482,11 @@ class _Stairwell:
 
 
 def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: float, upper: float,
-               slab: float, wall: float, colors: dict, room_size=None) -> _Stairwell:
-    """One stairwell (or, with ``design=None``, a plain room) in its stair frame."""
+               slab: float, wall: float, colors: dict, room_size=None, windows: float = 0.5,
+               clutter: float = 0.3) -> _Stairwell:
+    """One stairwell (or, with ``design=None``, a plain room) in its stair frame;
+    ``windows`` is the probability of a window per storey."""
+    p_window = float(windows)
     mb = MeshBuilder()
     stations, path = [], []
     eye = 1.5
@@ -468,6 +523,9 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
         stair_param = sc.parameters(design, flights, landings, name=f"stair {instance}")
         _place_mesh(mb, stair_mb, _Placement())
+        for l in landings:
+            if rng.random() < clutter:
+                _landing_clutter(mb, rng, l, flights)
     else:
         w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
         room = (-w, -d / 2, 0.0, d / 2)
@@ -518,17 +576,37 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         # (below the slab with the stair opening only over the floor in front of the stair)
         lamp_room = (x0, y0, fx0, y1) if zb == 0.0 and design is not None else (x0, y0, x1, y1)
         _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
-        _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, color=wc)
-        _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, color=wc)
-        _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, color=wc)
+        # the outer walls, sometimes with a window (the laser goes through the glass)
+        windows = {"east": [], "south": [], "north": []}
+        if rng.random() < p_window:
+            wall_name = str(rng.choice(list(windows)))
+            span = (y0, y1) if wall_name == "east" else (x0, x1)
+            ww = min(rng.uniform(0.8, 1.6), span[1] - span[0] - 0.6)
+            sill = rng.uniform(0.8, 1.0)
+            head = min(sill + rng.uniform(1.0, 1.5), ht - 0.25)
+            if ww > 0.4 and head - sill > 0.5:
+                w0 = rng.uniform(span[0] + 0.3, span[1] - 0.3 - ww)
+                windows[wall_name].append((w0, w0 + ww, sill, head))
+        _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, doors=windows["east"], color=wc)
+        _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, doors=windows["south"], color=wc)
+        _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, doors=windows["north"], color=wc)
+        frame_col = (235, 235, 235) if rng.random() < 0.6 else (70, 70, 72)
+        for name, (axis, c0, c1) in {"east": ("y", x1, outer[2]), "south": ("x", outer[1], y0),
+                                     "north": ("x", y1, outer[3])}.items():
+            for w0, w1, sill, head in windows[name]:
+                _window_frame(mb, axis, c0, c1, w0, w1, zb + sill, zb + head, frame_col)
     # stations: bottom floor in front of the stair, the top floor at the arrival, the landings
     taken = []
     if design is not None:
         # (the floor in front of the stair, x < fx0, has the slab above it)
-        st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), eye])
+        def tripod():  # instrument height above the floor
+            return eye + rng.uniform(-0.25, 0.2)
+
+        st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), tripod()])
         ea = last.end[:2] + d_last * min(1.0, 0.5 * m_end)
-        st_top = np.array([ea[0], ea[1], storey + eye])
-        stations += [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + eye]) for l in landings]
+        st_top = np.array([ea[0], ea[1], storey + tripod()])
+        stations += [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + tripod()])
+                                     for l in landings]
         # walking path up the stair, on the centre line, eye height above the treads
         path.append(np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]))
         path.append(st0)
@@ -584,7 +662,8 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
                 two_stairs: bool = False, offset=None, rotation: float | None = None,
                 second_stair_type: str | None = None, storey_height: float | None = None,
                 upper_storey_height: float | None = None, furniture: int | None = None,
-                columns: int | None = None, slab_thickness: float | None = None,
+                columns: int | None = None, windows: bool | None = None, clutter: float | None = None,
+                slab_thickness: float | None = None,
                 wall_thickness: float | None = None, **stair_kw) -> Scene:
     """Build a random two-storey scene with zero, one or two staircases.
 
@@ -595,7 +674,8 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     turn : ``"left"`` (counter-clockwise walking up), ``"right"`` or None (random)
     seed : every random choice derives from it
     two_stairs : a second stairwell across the corridor
-    offset : (3,) world position of the building frame's origin; default random,
+    offset : (3,) world position of the building frame's origin (the start of the first
+        staircase's first flight, on the bottom storey's floor); default random,
         x, y in [1e3, 5e5] m, z in [-20, 50] m
     rotation : rotation about z (radians); default random in [0, 2 pi)
     second_stair_type : type of the second staircase (default random)
@@ -603,6 +683,9 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     upper_storey_height : clear height of the top storey (default 2.5-3.2)
     furniture : number of furniture items per corridor storey (default random)
     columns : number of columns in the corridor (default 1 or 2)
+    windows : a window in an outer stairwell wall per storey: True, False, or None (half the time)
+    clutter : probability of an object (plant pot, box) standing on each landing (default 0.3)
+    slab_thickness, wall_thickness : metres (default random 0.2-0.3 and 0.15-0.3)
     **stair_kw : fixed design values for :func:`scan2ifc.synth.staircase.sample_design`
         (riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, handrail_height, well, landing_depth)
@@ -635,18 +718,24 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
         "ceiling": _jitter_color(rng, CEILING_COLORS[rng.integers(len(CEILING_COLORS))], 4),
         "floor": _jitter_color(rng, FLOOR_COLORS[rng.integers(len(FLOOR_COLORS))], 8),
     }
+    p_window = 0.5 if windows is None else float(bool(windows))
+    p_clutter = 0.3 if clutter is None else float(clutter)
+    designs = []
     wells = []
     for i, k in enumerate(kinds):
         if k == "none":
             wells.append(_stairwell(rng, None, instance=0, storey=storey_height or 3.0, upper=upper, slab=slab,
-                                    wall=wall, colors=colors))
+                                    wall=wall, colors=colors, windows=p_window, clutter=p_clutter))
             storey_height = storey_height or 3.0
             continue
         kw = dict(stair_kw) if i == 0 else {}
         design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
+        designs.append({name: getattr(design, name) for name in (
+            "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
+            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail")})
         storey_height = design.storey_height
         wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, upper=upper, slab=slab,
-                                wall=wall, colors=colors))
+                                wall=wall, colors=colors, windows=p_window, clutter=p_clutter))
     storey = float(storey_height)
 
     # the corridor along y, west (-x) of stairwell A; stairwell B mirrored west of it
@@ -754,6 +843,7 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
         "slab_thickness": float(slab),
         "wall_thickness": float(wall),
         "corridor_width": cw,
+        "designs": designs,
         "triangles": int(len(t)),
     }
     return Scene(

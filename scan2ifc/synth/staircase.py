@@ -410,17 +410,15 @@ def build_flight_railing(mb: MeshBuilder, design: StairDesign, f: FlightLayout, 
     hr = design.handrail_height
     across = side * (f.width / 2 - 0.05)
     lab = Label.RAILING
-    # handrail above the nosing line: nosing i+1 at (a[i], zt[i])
+    # the handrail's axis runs ``hr`` above the nosing line: nosing i+1 at (a[i], zt[i]),
+    # up to the arrival edge (a[n-1], zt[n-1])
     p0 = np.array(_frame_point(f, a[0], across, zt[0] + hr))
-    p1 = np.array(_frame_point(f, a[n - 2], across, zt[n - 2] + hr))
+    p1 = np.array(_frame_point(f, a[n - 1], across, zt[n - 1] + hr))
     size = 0.045
     if posts_only_wall:
         # wall handrail on brackets, about 8 cm in front of the wall the flight stands against
-        across = side * (f.width / 2 - 0.05)
-        p0 = np.array(_frame_point(f, a[0], across, zt[0] + hr))
-        p1 = np.array(_frame_point(f, a[n - 2], across, zt[n - 2] + hr))
         mb.beam(p0, p1, 0.04, lab, instance, RAIL_COLOR)
-        out = np.array([*(f.left * side * 0.06), 0.0])
+        out = np.array([*(f.left * side * 0.12), 0.0])
         for t in np.linspace(0.1, 0.9, max(2, int(np.linalg.norm(p1 - p0) / 1.2) + 1)):
             q = p0 + (p1 - p0) * t - [0, 0, 0.03]
             mb.beam(q, q + out, 0.015, lab, instance, RAIL_COLOR)
@@ -474,7 +472,11 @@ def build_staircase(mb: MeshBuilder, design: StairDesign, *, instance: int, rng:
         ends.append(build_flight_railing(mb, design, f, inner, instance=instance, balusters=design.balusters))
         if design.wall_handrail:
             build_flight_railing(mb, design, f, -inner, instance=instance, balusters=False, posts_only_wall=True)
-    # join the inner handrails across the landings
+    # join the inner handrails across the landings; level extensions at the bottom and the top
     for k in range(len(ends) - 1):
         mb.beam(ends[k][1], ends[k + 1][0], 0.045, Label.RAILING, instance, RAIL_COLOR)
+    d0 = np.array([*flights[0].direction, 0.0])
+    d1 = np.array([*flights[-1].direction, 0.0])
+    mb.beam(ends[0][0] - d0 * 0.3, ends[0][0], 0.045, Label.RAILING, instance, RAIL_COLOR)
+    mb.beam(ends[-1][1], ends[-1][1] + d1 * 0.25, 0.045, Label.RAILING, instance, RAIL_COLOR)
     return flights, landings

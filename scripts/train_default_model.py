@@ -1,0 +1,100 @@
+#!/usr/bin/env python
+"""Train the default point classifier shipped in scan2ifc/data/ from simulated scenes.
+
+Reproducible: every scene and the forest are seeded. Scenes are split by
+scene: the model never sees a held-out scene's points. Prints the held-out
+metrics (overall accuracy, per-class scores, stair F1 with Stair and Railing
+apart and together) and writes the model plus its metrics JSON.
+
+    python scripts/train_default_model.py                  # the shipped model
+    python scripts/train_default_model.py --scenes 12 --test-scenes 4 -o /tmp/m.npz   # a quick one
+
+Only coordinates are used (the simulator colours points by class, so rgb and
+intensity would be a give-away; the features never read them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from scan2ifc.classify import format_report, prepare_scene, train_model  # noqa: E402
+from scan2ifc.classify.apply import default_model_path  # noqa: E402
+from scan2ifc.synth import simulate  # noqa: E402
+
+STAIR_TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_quarter_turn", "three_quarter_turn")
+#: seeds of the training scenes start here, held-out scenes at TEST_SEED0 (disjoint)
+TRAIN_SEED0 = 10_000
+TEST_SEED0 = 90_000
+
+
+def scene_spec(seed: int, i: int) -> dict:
+    """Settings of scene ``i``: every stair type in turn, mostly TLS, some mobile
+    scans, a few scenes with two stairwells and a range of densities."""
+    rng = np.random.default_rng(seed)
+    return dict(
+        stair_type=STAIR_TYPES[i % len(STAIR_TYPES)],
+        seed=seed,
+        n_points=int(rng.choice([200_000, 300_000, 450_000])),
+        mode="mobile" if i % 4 == 3 else "tls",
+        two_stairs=bool(i % 5 == 4),
+        noise=float(rng.choice([0.002, 0.003, 0.005])),
+    )
+
+
+def make_scene(seed: int, i: int, feature_config: dict | None):
+    spec = scene_spec(seed, i)
+    scan = simulate(**spec)
+    name = f"{spec['stair_type']}-{spec['mode']}-seed{seed}"
+    return prepare_scene(scan.cloud, name=name, feature_config=feature_config)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", type=int, default=36, help="training scenes")
+    ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
+    ap.add_argument("--estimator", default="random_forest")
+    ap.add_argument("--trees", type=int, default=32)
+    ap.add_argument("--max-depth", type=int, default=18)
+    ap.add_argument("--min-samples-leaf", type=int, default=4)
+    ap.add_argument("--max-train-rows", type=int, default=700_000)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("-o", "--output", type=Path, default=default_model_path())
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    train = [make_scene(TRAIN_SEED0 + i, i, None) for i in range(args.scenes)]
+    test = [make_scene(TEST_SEED0 + i, i, None) for i in range(args.test_scenes)]
+    t1 = time.perf_counter()
+    print(f"simulated and featurised {len(train)} + {len(test)} scenes in {t1 - t0:.0f} s", flush=True)
+    res = train_model(None, scenes=train, test_sources=test, estimator=args.estimator, n_estimators=args.trees,
+                      max_depth=args.max_depth, min_samples_leaf=args.min_samples_leaf,
+                      max_train_rows=args.max_train_rows, random_state=0, n_jobs=args.jobs)
+    m = res.metrics
+    print(f"trained on {res.n_train_rows} representatives in {time.perf_counter() - t1:.0f} s "
+          f"({res.model.ensemble_.n_nodes} nodes)")
+    print(format_report(m))
+    stair, rail = m["per_class"].get("stair", {}), m["per_class"].get("railing", {})
+    print(f"\nheld-out scenes: overall accuracy {m['accuracy']:.4f}; F1 stair {stair.get('f1', 0):.4f}, "
+          f"railing {rail.get('f1', 0):.4f}, stair+railing {m['stair_instance']['f1']:.4f}")
+    res.model.metadata_["script"] = "scripts/train_default_model.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    res.model.metadata_["held_out_metrics"] = {k: m[k] for k in ("accuracy", "mean_iou", "per_class", "stair_instance")}
+    res.model.save(args.output)
+    report = args.output.with_name(args.output.name.replace(".npz", "") + ".metrics.json")
+    from scan2ifc.atomic import write_text
+
+    write_text(report, json.dumps(m, indent=1))
+    print(f"wrote {args.output} ({args.output.stat().st_size / 1e6:.2f} MB) and {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
