@@ -7,8 +7,8 @@ side: detection rate, stairs invented, stair type right, risers-count exact
 rate per flight, mean absolute error of riser height, going, width, landing
 elevation and storey elevations.
 
-    python benchmarks/bench_extraction.py              # 34 scenes
-    python benchmarks/bench_extraction.py --quick      # 10 scenes
+    python benchmarks/bench_extraction.py              # 33 scenes
+    python benchmarks/bench_extraction.py --quick      # 14 scenes
     python benchmarks/bench_extraction.py --noise 0.005 --n-points 300000
 """
 
@@ -37,10 +37,15 @@ def scenes(quick: bool):
     for i, t in enumerate(TYPES):
         for j, seed in enumerate(seeds):
             turn = "left" if (i + j) % 2 == 0 else "right"
-            out.append((f"{t}-{turn}-{seed}", dict(stair_type=t, turn=turn, seed=seed)))
+            # every other scene axis-aligned (the thesis's assumption), the rest rotated
+            rot = {} if j % 2 else {"rotation": 0.0}
+            tag = "rot" if j % 2 else "axis"
+            out.append((f"{t}-{turn}-{tag}-{seed}", dict(stair_type=t, turn=turn, seed=seed, **rot)))
     extra = [("two_stairs-half-11", dict(stair_type="half_turn", turn="left", seed=11, two_stairs=True)),
              ("two_stairs-straight-12", dict(stair_type="straight", turn="left", seed=12, two_stairs=True)),
              ("two_stairs-quarter-13", dict(stair_type="quarter_turn", turn="right", seed=13, two_stairs=True))]
+    extra += [("open_risers-straight-31", dict(stair_type="straight", turn="left", seed=31, open_risers=True)),
+              ("open_risers-quarter-32", dict(stair_type="quarter_turn", turn="left", seed=32, open_risers=True))]
     negatives = [(f"none-{s}", dict(stair_type="none", seed=s)) for s in (21, 22, 23, 24)]
     if quick:
         extra, negatives = extra[:1], negatives[:1]
@@ -79,6 +84,7 @@ def score(stats, truth, meas):
         stats["risers_exact"].append(mf is not None and mf.risers == tf.risers)
         if mf is None:
             continue
+        stats["open_ok"].append(mf.open_risers == tf.open_risers)
         if mf.risers == tf.risers:
             stats["riser"].extend(abs(a - b) for a, b in zip(mf.riser_heights, tf.riser_heights))
             stats["going"].extend(abs(a - b) for a, b in zip(mf.goings, tf.goings))
@@ -100,9 +106,10 @@ def score(stats, truth, meas):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="10 scenes instead of 34")
+    ap.add_argument("--quick", action="store_true", help="14 scenes instead of 33")
     ap.add_argument("--n-points", type=int, default=500_000)
     ap.add_argument("--noise", type=float, default=0.003)
+    ap.add_argument("--mode", default="tls", choices=("tls", "mobile", "rgbd"), help="virtual scanner (default tls)")
     ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
     args = ap.parse_args(argv)
 
@@ -113,7 +120,7 @@ def main(argv=None) -> int:
     t_sim = 0.0
     for name, kw in todo:
         t0 = time.perf_counter()
-        scan = simulate(n_points=args.n_points, noise=args.noise, mode="tls", **kw)
+        scan = simulate(n_points=args.n_points, noise=args.noise, mode=args.mode, **kw)
         t_sim += time.perf_counter() - t0
         truths = [stair_parameters_from_dict(d) for d in scan.truth["stairs"]]
         labels = scan.cloud.attributes["label"]
@@ -150,7 +157,7 @@ def main(argv=None) -> int:
         return f"{100.0 * float(np.mean(v)):7.1f}%" if v else "     n/a"
 
     print()
-    print(f"{len(todo)} scenes (TLS, noise {args.noise * 1000:.1f} mm, {args.n_points} points), "
+    print(f"{len(todo)} scenes ({args.mode.upper()}, noise {args.noise * 1000:.1f} mm, {args.n_points} points), "
           f"{counts['planes']['truth']} staircases, {counts['planes']['negative_scenes']} without a stair; simulation {t_sim:.0f} s")
     print(f"{'':34}{'planes':>10}{'thesis':>10}{'ratio':>9}")
 
@@ -169,6 +176,7 @@ def main(argv=None) -> int:
     row("stair type right", rate("planes", "type_ok").strip(), rate("thesis", "type_ok").strip(), ratio=False)
     row("flight count right", rate("planes", "flights_ok").strip(), rate("thesis", "flights_ok").strip(), ratio=False)
     row("risers count exact (per flight)", rate("planes", "risers_exact").strip(), rate("thesis", "risers_exact").strip(), ratio=False)
+    row("open risers flag right", rate("planes", "open_ok").strip(), rate("thesis", "open_ok").strip(), ratio=False)
     for label, key in (("riser height MAE [mm]", "riser"), ("going MAE [mm]", "going"), ("width MAE [mm]", "width"),
                        ("landing elevation MAE [mm]", "landing"), ("bottom storey MAE [mm]", "bottom"),
                        ("top storey MAE [mm]", "top"), ("flight start MAE [mm]", "start"), ("handrail height MAE [mm]", "handrail")):

@@ -34,6 +34,9 @@ STAIR_TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_qua
 #: seeds of the training scenes start here, held-out scenes at TEST_SEED0 (disjoint)
 TRAIN_SEED0 = 10_000
 TEST_SEED0 = 90_000
+#: the feature settings of the shipped model (compute_features keyword arguments;
+#: the rest are the defaults)
+FEATURES: dict = {}
 
 
 def scene_spec(seed: int, i: int) -> dict:
@@ -59,20 +62,27 @@ def make_scene(seed: int, i: int, feature_config: dict | None):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=36, help="training scenes")
+    ap.add_argument("--scenes", type=int, default=40, help="training scenes")
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
     ap.add_argument("--estimator", default="random_forest")
     ap.add_argument("--trees", type=int, default=32)
-    ap.add_argument("--max-depth", type=int, default=18)
-    ap.add_argument("--min-samples-leaf", type=int, default=4)
-    ap.add_argument("--max-train-rows", type=int, default=700_000)
+    ap.add_argument("--max-depth", type=int, default=24)
+    ap.add_argument("--min-samples-leaf", type=int, default=2)
+    ap.add_argument("--max-train-rows", type=int, default=1_000_000)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--radii", default=None, help="feature radii in metres, e.g. 0.06,0.1,0.25,0.5")
+    ap.add_argument("--voxel-size", type=float, default=None, help="base voxel size in metres")
     ap.add_argument("-o", "--output", type=Path, default=default_model_path())
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    train = [make_scene(TRAIN_SEED0 + i, i, None) for i in range(args.scenes)]
-    test = [make_scene(TEST_SEED0 + i, i, None) for i in range(args.test_scenes)]
+    fc = dict(FEATURES)
+    if args.radii:
+        fc["radii"] = tuple(float(r) for r in args.radii.split(","))
+    if args.voxel_size:
+        fc["voxel_size"] = args.voxel_size
+    train = [make_scene(TRAIN_SEED0 + i, i, fc) for i in range(args.scenes)]
+    test = [make_scene(TEST_SEED0 + i, i, fc) for i in range(args.test_scenes)]
     t1 = time.perf_counter()
     print(f"simulated and featurised {len(train)} + {len(test)} scenes in {t1 - t0:.0f} s", flush=True)
     res = train_model(None, scenes=train, test_sources=test, estimator=args.estimator, n_estimators=args.trees,

@@ -48,12 +48,18 @@ def make_scene(
     density=2500.0,
     occlude=(),
     railing=True,
+    nosing=0.0,
+    risers_visible=True,
+    clutter=False,
     seed=0,
 ):
     """A labelled cloud of one stair and its truth.
 
     risers : riser count of each flight (repeated when shorter than the number of flights).
     occlude : (flight, tread) pairs (tread 1-based) whose tread top gets no points.
+    nosing : the treads overhang their risers by this much (with a 3 cm nosing face).
+    risers_visible : False samples no riser faces (a stair seen only from above).
+    clutter : a 0.3 m box standing on tread 3 of the first flight.
     Returns (PointCloud with 'label', StairParameters truth in world coordinates).
     """
     rng = np.random.default_rng(seed)
@@ -79,10 +85,25 @@ def make_scene(
         for i in range(1, r):
             if (k, i) in occlude:
                 continue
-            st = _rect(rng, (i - 1) * going, i * going, -width / 2, width / 2, density)
+            st = _rect(rng, (i - 1) * going - nosing, i * going, -width / 2, width / 2, density)
+            if clutter and k == 0 and i == 3:
+                # the box hides the tread under it
+                st = st[~((st[:, 0] > (i - 1) * going + 0.05) & (st[:, 0] < (i - 1) * going + 0.25) & (np.abs(st[:, 1]) < 0.15))]
             xyz = np.column_stack([pos + st[:, :1] * d + st[:, 1:] * n, np.full(len(st), z + i * riser_height)])
             add(xyz, Label.STAIR)
-        for i in range(r):
+            if nosing > 0 and risers_visible:
+                tz = _rect(rng, -width / 2, width / 2, z + i * riser_height - 0.03, z + i * riser_height, density)
+                xy = pos + ((i - 1) * going - nosing) * d + tz[:, :1] * n
+                add(np.column_stack([xy, tz[:, 1]]), Label.STAIR)
+        if clutter and k == 0 and r > 3:
+            # a box 0.3 m high on tread 3: its top and its front face
+            s0 = 2 * going + 0.05
+            top = _rect(rng, s0, s0 + 0.2, -0.15, 0.15, density)
+            add(np.column_stack([pos + top[:, :1] * d + top[:, 1:] * n, np.full(len(top), z + 3 * riser_height + 0.3)]), Label.STAIR)
+            fr = _rect(rng, -0.15, 0.15, z + 3 * riser_height, z + 3 * riser_height + 0.3, density)
+            xy = pos + s0 * d + fr[:, :1] * n
+            add(np.column_stack([xy, fr[:, 1]]), Label.STAIR)
+        for i in range(r if risers_visible else 0):
             tz = _rect(rng, -width / 2, width / 2, z + i * riser_height, z + (i + 1) * riser_height, density)
             xy = pos + (i * going) * d + tz[:, :1] * n
             add(np.column_stack([xy, tz[:, 1]]), Label.STAIR)
@@ -97,14 +118,14 @@ def make_scene(
             )
         )
         if railing:
-            # handrail 0.9 m above the pitch line, on the right side, with posts
+            # a round handrail whose centre line is 0.9 m above the pitch line, on the right side, with posts
             for s in np.linspace(0.05, run - 0.05, max(int(run / 0.01), 2)):
                 zp = z + riser_height + s * (z_top - z - riser_height) / run + 0.9
-                for _ in range(3):
-                    ang = rng.uniform(0, math.pi)
+                for _ in range(4):
+                    ang = rng.uniform(0, 2 * math.pi)
                     rr = 0.02
                     xy = pos + s * d + (-width / 2 - 0.05 + rr * math.cos(ang)) * n
-                    add(np.array([[xy[0], xy[1], zp - 0.02 + rr * math.sin(ang)]]), Label.RAILING)
+                    add(np.array([[xy[0], xy[1], zp + rr * math.sin(ang)]]), Label.RAILING)
             for s in np.arange(0.1, run, 0.6):
                 zt = z + riser_height * (1 + int(s // going))
                 zz = np.linspace(zt, zt + 0.9, 60)

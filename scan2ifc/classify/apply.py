@@ -124,3 +124,27 @@ def _smooth(points, p, radius):
     from .smooth import smooth_probabilities
 
     return smooth_probabilities(points, p, radius)
+
+
+def classify_file(scan, output, *, model=None, proba: bool = False, voxel_size: float | None = None,
+                  smooth: bool = False, smooth_radius: float = 0.1, read_options: dict | None = None) -> Classification:
+    """Read ``scan``, classify it and write it to ``output`` with an integer ``label`` field.
+
+    A ``label`` field already in the scan is kept as ``label_input``; with
+    ``proba`` every class probability is written as ``proba_<class>`` (float32).
+    """
+    from ..constants import Label
+    from ..io import read, write
+
+    cloud = read(scan, **(read_options or {}))
+    result = classify_cloud(cloud, model, voxel_size=voxel_size, smooth=smooth, smooth_radius=smooth_radius,
+                            proba=proba)
+    attrs = {"label": result.labels}
+    if "label" in cloud.attributes:
+        attrs["label_input"] = cloud.attributes["label"]
+    if proba and result.proba is not None:
+        for j, c in enumerate(result.classes):
+            name = Label(c).name.lower() if c in Label._value2member_map_ else str(c)
+            attrs[f"proba_{name}"] = np.ascontiguousarray(result.proba[:, j])
+    write(cloud.with_attributes(**attrs), output)
+    return result

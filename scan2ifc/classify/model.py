@@ -97,7 +97,7 @@ class PointClassifier:
     random_state : int
         Seed of every random choice.
     n_jobs : int or None
-        Threads used to fit a forest.
+        Threads used to fit (a forest's trees; boosting's OpenMP loops).
 
     Attributes (after :meth:`fit`)
     ------------------------------
@@ -199,7 +199,14 @@ class PointClassifier:
         if not np.isfinite(X).all():
             raise ParameterError("The 'features' parameter of PointClassifier.fit must be finite.")
         est = self._make()
-        est.fit(X, y.astype(np.uint8), sample_weight=sample_weight)
+        if self.estimator == "gradient_boosting" and self.n_jobs:
+            # histogram boosting threads through OpenMP; n_jobs caps it there too
+            from threadpoolctl import threadpool_limits
+
+            with threadpool_limits(limits=int(self.n_jobs)):
+                est.fit(X, y.astype(np.uint8), sample_weight=sample_weight)
+        else:
+            est.fit(X, y.astype(np.uint8), sample_weight=sample_weight)
         self.ensemble_ = forest.from_sklearn(est)
         self.classes_ = est.classes_.astype(np.uint8)
         self.feature_names_in_ = tuple(features.names)
@@ -231,7 +238,8 @@ class PointClassifier:
 
     def predict(self, features: FeatureTable) -> np.ndarray:
         """Class codes, (n,) uint8."""
-        return self.classes_[np.argmax(self.predict_proba(features), axis=1)]
+        p = self.predict_proba(features)
+        return self.classes_[np.argmax(p, axis=1)]
 
     # -- persistence ---------------------------------------------------------------------------
     def header(self) -> dict:

@@ -102,8 +102,10 @@ def majority_labels(inverse: np.ndarray | None, labels: np.ndarray, m: int) -> n
 
 
 def prepare_scene(source, *, label_field: str = "label", label_map: dict | None = None,
-                  feature_config: dict | None = None, name: str | None = None) -> LabelledScene:
-    """Read (if a path), map labels and compute features of one labelled cloud."""
+                  feature_config: dict | None = None, name: str | None = None,
+                  read_options: dict | None = None) -> LabelledScene:
+    """Read (if a path, with ``read_options`` for :func:`scan2ifc.io.read`), map
+    labels and compute features of one labelled cloud."""
     from ..features import compute_voxel_features
 
     if isinstance(source, PointCloud):
@@ -112,7 +114,7 @@ def prepare_scene(source, *, label_field: str = "label", label_map: dict | None 
     else:
         from ..io import read
 
-        cloud = read(source)
+        cloud = read(source, **(read_options or {}))
         name = name or str(source)
     if label_field not in cloud.attributes:
         raise ReadError(f"{name}: has no {label_field!r} field (fields: {', '.join(sorted(cloud.attributes)) or 'none'}); "
@@ -160,6 +162,7 @@ def train_model(
     random_state: int = 0,
     n_jobs: int | None = None,
     scenes: list | None = None,
+    read_options: dict | None = None,
 ) -> TrainResult:
     """Train a classifier on labelled clouds and score it on held-out data.
 
@@ -188,6 +191,8 @@ def train_model(
         Seed of the split, the subsample and the estimator.
     scenes : list of LabelledScene or None
         Already prepared scenes (skips reading and features; ``sources`` is then ignored).
+    read_options : dict or None
+        Keyword arguments of :func:`scan2ifc.io.read` for the files.
 
     Returns
     -------
@@ -202,12 +207,14 @@ def train_model(
     if scenes is None:
         from ..progress import progress
 
-        scenes = [prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config)
+        scenes = [prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config,
+                                read_options=read_options)
                   for s in progress(list(sources), "features")]
     test_scenes = []
     if test_sources is not None:
         test_scenes = [s if isinstance(s, LabelledScene) else
-                       prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config)
+                       prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config,
+                                     read_options=read_options)
                        for s in test_sources]
     if not scenes:
         raise ParameterError("train_model needs at least one labelled scene")
@@ -273,3 +280,36 @@ def train_model(
     model.metadata_["held_out"] = {k: metrics[k] for k in ("accuracy", "stair_instance", "mean_iou") if k in metrics}
     return TrainResult(model, metrics, tuple(s.name for s in scenes), tuple(s.name for s in test_scenes), split,
                        int(len(y)), time.perf_counter() - t0)
+
+
+def train_to_files(sources, output, *, report=None, png=None, **kwargs) -> TrainResult:
+    """:func:`train_model`, then write the model to ``output`` and the metrics as
+    JSON (``report``, default ``<output stem>.metrics.json``) and a confusion
+    matrix PNG (``png``, default ``<output stem>.confusion.png``; ``False`` skips it).
+
+    Returns the :class:`TrainResult`; the paths written are in ``result.metrics["files"]``.
+    """
+    import json
+
+    from ..atomic import write_text
+    from .metrics import save_confusion_png
+
+    output = Path(output)
+    if not output.parent.is_dir():
+        from ..errors import WriteError
+
+        raise WriteError(f"{output}: cannot write, the folder {output.parent} does not exist")
+    result = train_model(sources, **kwargs)
+    stem = output.name[:-4] if output.name.endswith(".npz") else output.name
+    report = Path(report) if report else output.with_name(stem + ".metrics.json")
+    result.model.save(output)
+    files = {"model": str(output), "report": str(report)}
+    if png is not False:
+        png = Path(png) if png else output.with_name(stem + ".confusion.png")
+        save_confusion_png(result.metrics, png)
+        files["png"] = str(png)
+    result.metrics["files"] = files
+    result.metrics["train_scenes"] = list(result.train_scenes)
+    result.metrics["seconds"] = round(result.seconds, 2)
+    write_text(report, json.dumps(result.metrics, indent=1))
+    return result

@@ -46,10 +46,25 @@ normal_x/_y/_z       n oriented away from a reference point ("positive barycente
 direction_z          |v1_z|: 1 for a vertical line (a baluster), 0 for a horizontal one
 floor_flag           1 if no neighbour is more than ``flag_tolerance`` below the point
 ceiling_flag         1 if no neighbour is more than ``flag_tolerance`` above the point
-density              neighbours / (4/3 pi r^3), per m^3 (of voxel centroids when
-                     the pyramid is on)
+density              original points within r / (4/3 pi r^3), per m^3 (the
+                     neighbours' point counts when they are voxel centroids).
+                     Not in the default selection: it measures the scanner
+                     (range, resolution, overlapping stations), not the geometry
+plane_offset         |n . (c - p)| / r: distance of the point from the plane through
+                     its neighbourhood's centroid c, in radii (a handrail in front of
+                     a wall, a step's nosing)
+centroid_offset      |c - p| / r: how far off-centre the point is in its neighbourhood
+                     (0 inside a surface, about 0.4 at a plane's edge)
 height_above_floor   z - (robust lowest z of the 3 x 3 xy columns around the point)
 height_below_ceiling (robust highest z of those columns) - z
+gap_above, gap_below distance to the nearest horizontal-surface point above / below
+                     (beyond ``gap_tolerance``) in the 3 x 3 thin xy columns around
+                     the point (``gap_column_size``), ``gap_cap`` where none. A
+                     horizontal-surface point has verticality < 0.25 and
+                     planarity > 0.3 at the smallest scale. Floors see the
+                     ceiling far above and a thin slab below, ceilings the
+                     reverse: this is what tells up- from down-facing surfaces
+                     in multi-storey scans, where the barycenter cannot
 ==================== ==============================================================
 
 Neighbourhoods with fewer than 3 points get 0 for the eigenvalue features and

@@ -35,6 +35,8 @@ RAW_NAMES = (
     "floor_flag",
     "ceiling_flag",
     "density",
+    "plane_offset",
+    "centroid_offset",
 )
 N_RAW = len(RAW_NAMES)
 
@@ -80,7 +82,7 @@ def _eigvec(a00, a01, a02, a11, a12, a22, lam, tiny):
 
 
 @nb.njit(cache=True, fastmath=True)
-def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, volume, ref_dz, out, row, cols, vals):
+def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, ref_dz, out, row, cols, vals, aux, aux_cols):
     """Write the descriptors of one neighbourhood into ``out[row, cols[j]]``.
 
     Moments are of the offsets ``d = p_neighbour - p_query`` (float64), which
@@ -89,10 +91,12 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, v
     barycenter), ``volume`` the neighbourhood volume for the density,
     ``below`` / ``above`` the numbers of neighbours more than the flag
     tolerance below / above the query.
-    ``cols[j] < 0`` skips descriptor ``j``; ``vals`` is (N_RAW,) float64 scratch.
+    ``cols[j] < 0`` skips descriptor ``j``; ``vals`` is (N_RAW,) float64 scratch;
+    ``aux[row, aux_cols[j]]`` optionally receives a second copy (for internal use).
+    ``mass`` is the number of original points the neighbours stand for (the density).
     """
     vals[:] = 0.0
-    vals[14] = count / volume
+    vals[14] = mass / volume
     if count >= 1:
         vals[12] = 1.0 if below < 0.5 else 0.0
         vals[13] = 1.0 if above < 0.5 else 0.0
@@ -183,19 +187,29 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, v
             vals[9] = ny
             vals[10] = nz
             vals[11] = abs(uz)
+            # how far the point lies off its neighbourhood's plane, and off its
+            # centroid, in units of the radius (volume = 4/3 pi r^3 gives r):
+            # a handrail in front of a wall, a nosing, a slab edge
+            r = (volume * 3.0 / (4.0 * math.pi)) ** (1.0 / 3.0)
+            vals[15] = abs(nx * mx + ny * my + nz * mz) / r
+            vals[16] = math.sqrt(mx * mx + my * my + mz * mz) / r
     for j in range(N_RAW):
         c = cols[j]
         if c >= 0:
             out[row, c] = vals[j]
+        c = aux_cols[j]
+        if c >= 0:
+            aux[row, c] = vals[j]
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def radius_kernel(P, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, volume, ref_z, flag_tol, out, cols):
+def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols):
     """Descriptors of every query over its neighbours within ``radius``.
 
     Parameters
     ----------
     P : (m, 3) float32, neighbour points sorted by grid-cell key
+    W : (m,) float32, how many original points each neighbour stands for
     ukeys : (c,) int64 sorted unique cell keys of P; starts : (c + 1,) int64
         P[starts[i]:starts[i+1]] lie in cell ukeys[i]
     Q : (q, 3) float32 query points sorted by grid-cell key; qrows : (q,) int64
@@ -238,12 +252,14 @@ def radius_kernel(P, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, v
         bx = np.empty(total, np.float32)
         by = np.empty(total, np.float32)
         bz = np.empty(total, np.float32)
+        bw = np.empty(total, np.float32)
         u = 0
         for t in range(9):
             for j in range(lo_idx[t], hi_idx[t]):
                 bx[u] = P[j, 0] - ox
                 by[u] = P[j, 1] - oy
                 bz[u] = P[j, 2] - oz
+                bw[u] = W[j]
                 u += 1
         vals = np.empty(N_RAW)
         for qi in range(g0, qgroups[g + 1]):
@@ -255,12 +271,14 @@ def radius_kernel(P, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, v
             sxx = sxy = sxz = syy = syz = szz = zero
             below = zero
             above = zero
+            mass = zero
             for j in range(total):
                 dx = bx[j] - qx
                 dy_ = by[j] - qy
                 dz_ = bz[j] - qz
                 w = one if dx * dx + dy_ * dy_ + dz_ * dz_ <= r2 else zero
                 cnt += w
+                mass += w * bw[j]
                 wx = w * dx
                 wy = w * dy_
                 wz = w * dz_
@@ -276,12 +294,12 @@ def radius_kernel(P, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, v
                 below += w if dz_ < -tol else zero
                 above += w if dz_ > tol else zero
             row = qrows[qi]
-            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, volume,
-                     np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals)
+            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume,
+                     np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals, aux, aux_cols)
 
 
 @nb.njit(cache=True, parallel=True)
-def knn_kernel(P, Q, nbr, dist, ref_z, flag_tol, out, cols, row0):
+def knn_kernel(P, W, Q, nbr, dist, ref_z, flag_tol, out, cols, row0, aux, aux_cols):
     """Descriptors of queries ``Q`` over given neighbour indices ``nbr`` (q, k) into P.
 
     The density uses the sphere through the farthest neighbour (``dist[:, -1]``).
@@ -297,6 +315,7 @@ def knn_kernel(P, Q, nbr, dist, ref_z, flag_tol, out, cols, row0):
         sxx = sxy = sxz = syy = syz = szz = 0.0
         below = 0.0
         above = 0.0
+        mass = 0.0
         for t in range(nbr.shape[1]):
             j = nbr[i, t]
             if j < 0 or j >= P.shape[0]:
@@ -305,6 +324,7 @@ def knn_kernel(P, Q, nbr, dist, ref_z, flag_tol, out, cols, row0):
             dy_ = np.float64(P[j, 1]) - qy
             dz_ = np.float64(P[j, 2]) - qz
             cnt += 1
+            mass += W[j]
             s1x += dx
             s1y += dy_
             s1z += dz_
@@ -320,8 +340,8 @@ def knn_kernel(P, Q, nbr, dist, ref_z, flag_tol, out, cols, row0):
                 above += 1.0
         rk = dist[i, dist.shape[1] - 1]
         vol = 4.0 / 3.0 * math.pi * max(rk, 1e-6) ** 3
-        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, vol,
-                 qz - np.float64(ref_z[i]), out, row0 + i, cols, vals)
+        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, vol,
+                 qz - np.float64(ref_z[i]), out, row0 + i, cols, vals, aux, aux_cols)
 
 
 @nb.njit(cache=True)
@@ -443,28 +463,54 @@ def morton_keys(xyz, origin, inv_size):
 
 
 @nb.njit(cache=True)
-def column_gaps(z, order, bounds, tol, cap):
-    """Distance from each point to the nearest point above / below it in its column.
+def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
+    """Distance from each point to the nearest surface point above / below it,
+    in its xy column or the eight around it.
 
-    ``order[bounds[i]:bounds[i+1]]`` are the points of column ``i`` sorted by
-    z. Points within ``tol`` of the point's own z count as its own surface and
-    are skipped; where nothing is found the gap is ``cap``.
+    ``order[bounds[i]:bounds[i+1]]`` are the points of column ``ukeys[i]``
+    (key ``cx + nx * cy``, the grid padded by one column) sorted by z; only
+    points with ``surface`` True count, and only beyond ``tol`` of the point's
+    own z. Where none is found the gap is ``cap``.
     """
     n = len(z)
+    nc = len(bounds) - 1
     above = np.full(n, np.float32(cap))
     below = np.full(n, np.float32(cap))
-    for i in range(len(bounds) - 1):
-        a, b = bounds[i], bounds[i + 1]
-        for t in range(a, b):
+    # the surface points' z of every column, concatenated (each run sorted)
+    hstart = np.zeros(nc + 1, np.int64)
+    hz = np.empty(n, np.float32)
+    k = 0
+    for i in range(nc):
+        hstart[i] = k
+        for t in range(bounds[i], bounds[i + 1]):
+            if surface[order[t]]:
+                hz[k] = z[order[t]]
+                k += 1
+    hstart[nc] = k
+    nbr = np.empty(9, np.int64)
+    for i in range(nc):
+        key = ukeys[i]
+        c = 0
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                kk = key + dx + dy * nx
+                j = np.searchsorted(ukeys, kk)
+                if j < nc and ukeys[j] == kk and hstart[j + 1] > hstart[j]:
+                    nbr[c] = j
+                    c += 1
+        for t in range(bounds[i], bounds[i + 1]):
             zi = z[order[t]]
-            for s in range(t + 1, b):
-                d = z[order[s]] - zi
-                if d > tol:
-                    above[order[t]] = min(d, cap)
-                    break
-            for s in range(t - 1, a - 1, -1):
-                d = zi - z[order[s]]
-                if d > tol:
-                    below[order[t]] = min(d, cap)
-                    break
+            best_a = cap
+            best_b = cap
+            for u in range(c):
+                j = nbr[u]
+                h = hz[hstart[j]:hstart[j + 1]]
+                q = np.searchsorted(h, zi + tol, side="right")
+                if q < len(h) and h[q] - zi < best_a:
+                    best_a = h[q] - zi
+                q = np.searchsorted(h, zi - tol, side="left") - 1
+                if q >= 0 and zi - h[q] < best_b:
+                    best_b = zi - h[q]
+            above[order[t]] = best_a
+            below[order[t]] = best_b
     return above, below

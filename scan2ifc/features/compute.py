@@ -24,13 +24,20 @@ COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling", "gap_above", "g
 #: every feature name (without the scale suffix)
 ALL_FEATURES = SCALE_FEATURES + COLUMN_FEATURES
 #: the default selection: everything except the x and y components of the normal,
-#: which change when the scene is rotated about z (scans come at any azimuth)
-DEFAULT_FEATURES = tuple(f for f in ALL_FEATURES if f not in ("normal_x", "normal_y"))
+#: which change when the scene is rotated about z (scans come at any azimuth),
+#: and the point density, which measures the scanner (range, resolution,
+#: overlap of stations) rather than the geometry
+DEFAULT_FEATURES = tuple(f for f in ALL_FEATURES if f not in ("normal_x", "normal_y", "density"))
 #: default neighbourhood radii in metres: a step's tread (0.1), a step with its
 #: riser (0.25) and several steps of a flight (0.5)
 DEFAULT_RADII = (0.1, 0.25, 0.5)
 
 _FUNC = "compute_features"
+#: a representative is on a horizontal surface (for the gaps) when, at the
+#: smallest scale, its verticality is below this ...
+HORIZONTAL_VERTICALITY = 0.25
+#: ... and its planarity above this (a sparse stray point has planarity 0)
+HORIZONTAL_PLANARITY = 0.3
 
 
 def scale_suffix(radius: float) -> str:
@@ -191,18 +198,22 @@ def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
     return f3, c3
 
 
-def _column_gaps(pts: np.ndarray, column_size: float, tol: float, cap: float):
-    """Empty height above and below every point in its thin xy column (see the package docstring)."""
+def _column_gaps(pts: np.ndarray, surface: np.ndarray, column_size: float, tol: float, cap: float):
+    """Empty height above and below every point up to the nearest horizontal
+    surface point (``surface``) in its 3 x 3 block of thin xy columns; see the
+    package docstring."""
     inv = 1.0 / column_size
-    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64)
-    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64)
-    key = cx + (int(cx.max()) + 1) * cy
+    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64) + 1
+    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64) + 1
+    nx = int(cx.max()) + 2
+    key = cx + nx * cy
     order = np.lexsort((pts[:, 2], key))
     bounds = K.run_bounds(key[order])
-    return K.column_gaps(pts[:, 2], order, bounds, np.float32(tol), np.float32(cap))
+    ukeys = key[order[bounds[:-1]]]
+    return K.column_gaps(pts[:, 2], order, bounds, ukeys, nx, surface, np.float32(tol), np.float32(cap))
 
 
-def _radius_scale(L, Q, radius, ref_z, flag_tol, out, cols):
+def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
     inv = 1.0 / radius
     ext = np.maximum(L.max(axis=0), Q.max(axis=0)).astype(np.float64) * inv
     nx, ny = int(ext[0]) + 3, int(ext[1]) + 3
@@ -211,6 +222,7 @@ def _radius_scale(L, Q, radius, ref_z, flag_tol, out, cols):
     lorder = np.argsort(lkeys, kind="stable")
     lkeys = lkeys[lorder]
     Ls = np.ascontiguousarray(L[lorder])
+    Ws = np.ascontiguousarray(LW[lorder])
     lb = K.run_bounds(lkeys)
     ukeys = lkeys[lb[:-1]]
     del lkeys
@@ -225,10 +237,10 @@ def _radius_scale(L, Q, radius, ref_z, flag_tol, out, cols):
         del qkeys, qs
         Qs = np.ascontiguousarray(Q[qorder])
     volume = 4.0 / 3.0 * math.pi * radius**3
-    K.radius_kernel(Ls, ukeys, lb, Qs, qorder, qb, qgk, nx, nx * ny, radius, volume, ref_z, flag_tol, out, cols)
+    K.radius_kernel(Ls, Ws, ukeys, lb, Qs, qorder, qb, qgk, nx, nx * ny, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols)
 
 
-def _knn_scale(L, Q, k, ref_z, flag_tol, out, cols, chunk_size):
+def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_cols):
     from scipy.spatial import cKDTree
 
     tree = cKDTree(L)
@@ -240,7 +252,7 @@ def _knn_scale(L, Q, k, ref_z, flag_tol, out, cols, chunk_size):
             dist, nbr = dist[:, None], nbr[:, None]
         nbr = nbr.astype(np.int64)
         nbr[nbr >= len(L)] = -1
-        K.knn_kernel(L, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a)
+        K.knn_kernel(L, LW, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a, aux, aux_cols)
 
 
 def compute_voxel_features(
@@ -294,6 +306,8 @@ def compute_voxel_features(
     if base is not None:
         vox = voxelize(xyz, base, origin=origin)
         B, inverse = vox.centroids, vox.inverse
+        BW = vox.counts.astype(np.float32)  # original points per representative
+        del vox
         log.debug("voxelised %d points into %d voxels of %.3f m", n, len(B), base)
     else:
         # full resolution: still sort the points along a Morton curve so that
@@ -303,6 +317,7 @@ def compute_voxel_features(
         inverse = np.empty(n, np.int64)
         inverse[order] = np.arange(n)
         del order
+        BW = np.ones(n, np.float32)
     m = len(B)
     out = np.zeros((m, len(names)), np.float32)
     floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
@@ -313,27 +328,40 @@ def compute_voxel_features(
     col = 0
     from ..progress import progress
 
-    for r in progress(radii, "features"):
+    want_gaps = "gap_above" in features or "gap_below" in features
+    # the smallest scale's verticality and planarity tell which representatives
+    # lie on horizontal surfaces (for the gap features)
+    aux = np.zeros((m if want_gaps else 1, 2), np.float32)
+    for i, r in enumerate(progress(radii, "features")):
         cols = np.full(K.N_RAW, -1, np.int64)
         for j, f in enumerate(SCALE_FEATURES):
             if f in features:
                 cols[j] = col
                 col += 1
-        level = B
+        aux_cols = np.full(K.N_RAW, -1, np.int64)
+        if want_gaps and r == min(radii):
+            aux_cols[SCALE_FEATURES.index("verticality")] = 0
+            aux_cols[SCALE_FEATURES.index("planarity")] = 1
+        level, level_w = B, BW
         if voxels_per_radius is not None and r / voxels_per_radius > 1.001 * (base or 0.0):
-            level = voxelize(B, r / voxels_per_radius, origin=np.zeros(3)).centroids
+            lv = voxelize(B, r / voxels_per_radius, origin=np.zeros(3))
+            level = lv.centroids
+            level_w = np.bincount(lv.inverse, weights=BW, minlength=len(level)).astype(np.float32)
+            del lv
         if k is None:
-            _radius_scale(level, B, r, ref_z, flag_tolerance, out, cols)
+            _radius_scale(level, level_w, B, r, ref_z, flag_tolerance, out, cols, aux, aux_cols)
         else:
-            _knn_scale(level, B, k, ref_z, flag_tolerance, out, cols, chunk_size)
+            _knn_scale(level, level_w, B, k, ref_z, flag_tolerance, out, cols, chunk_size, aux, aux_cols)
     if "height_above_floor" in features:
         out[:, col] = B[:, 2] - floor_z
         col += 1
     if "height_below_ceiling" in features:
         out[:, col] = ceil_z - B[:, 2]
         col += 1
-    if "gap_above" in features or "gap_below" in features:
-        above, below = _column_gaps(B, gap_column_size, gap_tolerance, gap_cap)
+    if want_gaps:
+        surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY)
+        del aux
+        above, below = _column_gaps(B, surface, gap_column_size, gap_tolerance, gap_cap)
         if "gap_above" in features:
             out[:, col] = above
             col += 1

@@ -3,21 +3,38 @@ flights and landings (thesis sections 3.3.1 and 4.2-4.4, done step by step).
 
 Method ``"planes"`` (ours):
 
-1. thin the points to a voxel grid and estimate normals;
+1. thin the points to a voxel grid, estimate normals; take the floor points
+   within ``floor_buffer`` of the stair as its storey context;
 2. find the horizontal planar patches (z-histogram peaks of the points with
    near-vertical normals, split into plan-connected components, each with a
-   robust plane fit): treads, landings, and the floors around the stair;
-3. chain the patches into the stair: the longest path through the patches
-   ordered by elevation where each step up is a plausible rise, touches the
-   patch below in plan and does not stand over it (clutter, stacked shelves and
-   stringer tops fall out of the chain);
-4. cut the chain into flights at the landings and floors; per flight, the run
-   direction from the riser faces (or the treads), every riser's plan position
-   from its vertical face (or the tread edges), every riser height from the
-   plane elevations, missing (occluded) treads inferred where an elevation gap
-   is an integer multiple of the riser height, the width from the tread
-   outlines (robust edges, not extremes);
-5. landings, storey elevations, turn, IFC stair type, handrail height.
+   robust plane fit); drop the downward faces seen from below (a patch with
+   another a few centimetres above it: soffits, nosing bars) and join coplanar
+   pieces (a landing cut by a post's shadow);
+3. chain the patches into the stair: the longest path up through them where
+   each step rises a plausible riser (or whole risers over occluded treads),
+   touches the patch below in plan and does not stand over it; clutter,
+   shelves and strips weigh less than treads and fall out; patches that sit
+   between whole risers are dropped;
+4. cut the chain into flights at the landings and floors, and where the
+   treads turn without a landing seen (then the landing is placed where the
+   riser faces stop facing the lower flight);
+5. per flight: the run direction from the riser faces (pooled covariance of
+   their points) or the treads; every riser's plan position from its face low
+   down (a nosing bar stands proud at the top), else from the tread's front
+   edge shifted by the nosing, on a robust (Theil-Sen) line of the flight's
+   spacing; every riser height from the plane elevations, the first and last
+   from the floor or landing measured at the flight; the width from the
+   treads' and risers' side edges (the second point from either end: the
+   rims are thinly covered, balusters shade them);
+6. landings (outline square to the flight below, spanning both riser lines),
+   storey elevations, turn, IFC stair type, handrail height above the pitch
+   line. Every value is a :class:`~scan2ifc.types.Measured` with its
+   uncertainty, support and residual.
+
+Without labels (a raw RGB-D frame) the cloud is levelled on its floor, the
+stair measured among all points, the cloud re-levelled on the stair's own
+treads and measured again; a chain counts only when treads were seen on at
+least half its steps and its risers are regular.
 
 Method ``"thesis"``: the thesis's own algorithm (see :mod:`.thesis`).
 """
@@ -39,6 +56,7 @@ from .geometry import (
     Patch,
     _keys_ij,
     cell_keys,
+    fit_patch,
     estimate_normals,
     horizontal_patches,
     plan_gap,
@@ -52,34 +70,6 @@ from .geometry import (
 log = logging.getLogger(__name__)
 
 METHODS = ("planes", "thesis")
-
-
-# --------------------------------------------------------------------------- settings
-def _settings(**kw) -> dict:
-    return kw
-
-
-_DEFAULTS = dict(
-    voxel=0.01,
-    k_normals=12,
-    horizontal_angle=0.26,
-    level_bin=0.004,
-    level_band=0.012,
-    cell=0.03,
-    min_patch_points=8,
-    min_riser=0.05,
-    max_riser=0.25,
-    max_going=0.5,
-    max_missing=6,
-    landing_min_depth=0.6,
-    adjacency=0.12,
-    skip_slope=2.0,
-    max_overlap=0.35,
-    floor_buffer=0.8,
-    riser_min_points=12,
-    thesis_cell=0.05,
-    thesis_group_gap=0.05,
-)
 
 
 # --------------------------------------------------------------------------- public API
@@ -99,7 +89,7 @@ def extract_stair(
     min_riser: float = 0.05,
     max_riser: float = 0.25,
     max_going: float = 0.5,
-    max_missing: int = 6,
+    max_missing: int = 16,
     landing_min_depth: float = 0.6,
     adjacency: float = 0.12,
     skip_slope: float = 2.0,
@@ -196,6 +186,8 @@ def extract_stairs(
     min_points: int = 4,
     auto_eps: bool = False,
     min_cluster_points: int = 500,
+    railing_gap: float = 1.2,
+    merge_gap: float = 0.5,
     max_unlabelled_stairs: int = 3,
     voxel: float = 0.01,
     k_normals: int = 12,
@@ -207,7 +199,7 @@ def extract_stairs(
     min_riser: float = 0.05,
     max_riser: float = 0.25,
     max_going: float = 0.5,
-    max_missing: int = 6,
+    max_missing: int = 16,
     landing_min_depth: float = 0.6,
     adjacency: float = 0.12,
     skip_slope: float = 2.0,
@@ -221,7 +213,8 @@ def extract_stairs(
 
     With labels (the ``label`` attribute by default): the Stair and Railing
     points are split into instances (:func:`find_stair_instances` with ``eps``,
-    ``min_points``, ``auto_eps``, ``min_cluster_points``) and each is measured
+    ``min_points``, ``auto_eps``, ``min_cluster_points``, ``railing_gap``,
+    ``merge_gap``) and each is measured
     with :func:`extract_stair`; an instance that cannot be measured is logged and
     skipped. Without labels (a raw RGB-D frame): the cloud is levelled
     (``up_hint="auto"`` unless a vector is given: the floor is the big low plane)
@@ -276,7 +269,8 @@ def extract_stairs(
     if level:
         cloud, _ = level_cloud(cloud, labels, up_hint=up_hint)
     instances = find_stair_instances(
-        cloud, labels, eps=eps, min_points=min_points, auto_eps=auto_eps, min_cluster_points=min_cluster_points
+        cloud, labels, eps=eps, min_points=min_points, auto_eps=auto_eps, min_cluster_points=min_cluster_points,
+        railing_gap=railing_gap, merge_gap=merge_gap,
     )
     out = []
     for i, idx in enumerate(progress(instances, "extract stairs")):
@@ -353,6 +347,10 @@ class _Context:
             min_patch_points=settings["min_patch_points"],
         )
         self.patches = self._merge_coplanar(self._drop_undersides(self.patches))
+        # what a tread looks like here: landings are patches well beyond it
+        tread_like = [p for p in self.patches if not p.floor and p.minor < settings["landing_min_depth"] and p.support >= 30]
+        # (the best-seen treads: upper treads seen at grazing angles are mere strips)
+        self._tread_minor = float(np.quantile([p.minor for p in tread_like], 0.9)) if tread_like else 0.3
         self.point_count = len(index)
         self.chain_indices: list[np.ndarray] = []
         self.paths: list[list[int]] = []
@@ -363,6 +361,7 @@ class _Context:
         nosing bars, tread plates): a horizontal patch with another patch a few
         centimetres above it over most of its plan is the bottom of a slab."""
         out = []
+        self.undersides: list[Patch] = []  # kept to tell open risers (tread plates) apart
         for p in patches:
             under = False
             if not p.floor:
@@ -373,15 +372,38 @@ class _Context:
                     if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
                         under = True
                         break
-            if not under:
+            if under:
+                self.undersides.append(p)
+            else:
                 out.append(p)
         return out
 
-    def _merge_coplanar(self, patches: list[Patch], merge_gap: float = 0.15) -> list[Patch]:
+    def _open_risers(self, tread_ids, lower_faces: int, upper_faces: int, risers: int, start) -> bool:
+        """Open risers: hardly any riser face seen low down, and either the
+        plates' front faces seen where risers would end, a plate's bottom face a
+        few centimetres under most treads, or the floor seen on under the first
+        treads (a closed flight hides the floor it stands on)."""
+        P = self.patches
+        if not tread_ids or lower_faces > 0.3 * risers:
+            return False
+        if lower_faces <= 0.1 * risers and upper_faces >= 0.5 * risers:
+            return True
+        if start is not None and P[start].support:
+            under = [plan_overlap(P[i], P[start]) for i in tread_ids[:2]]
+            if max(under) >= 0.3:
+                return True
+        plates = 0
+        for i in tread_ids:
+            t = P[i]
+            for u in self.undersides:
+                if 0.015 < t.elevation - u.elevation < 0.1 and u.area >= 0.4 * t.area and plan_overlap(u, t) > 0.5:
+                    plates += 1
+                    break
+        return plates >= 0.5 * len(tread_ids)
+
+    def _merge_coplanar(self, patches: list[Patch], merge_gap: float = 0.3) -> list[Patch]:
         """Join patches at one elevation that nearly touch in plan: a landing cut
         in two by a railing post's shadow is one landing."""
-        from .geometry import _make_patch
-
         n = len(patches)
         parent = list(range(n))
 
@@ -410,7 +432,7 @@ class _Context:
                 out.append(patches[members[0]])
                 continue
             idx = np.concatenate([patches[i].index for i in members])
-            merged = _make_patch(self.pts, idx, self.s["cell"], patches[members[0]].floor)
+            merged = fit_patch(self.pts, idx, self.s["cell"], patches[members[0]].floor)
             out.extend([merged] if merged is not None else [patches[i] for i in members])
         out.sort(key=lambda p: p.elevation)
         return out
@@ -520,14 +542,12 @@ class _Context:
         cells and their neighbours, whatever its normal: the normals of the
         last centimetre or two before a nosing lean towards the riser, so the
         patch itself stops short of the edge."""
-        cell = self.s["cell"]
         ij = _keys_ij(p.cells)
         ring = np.concatenate([(ij + [di, dj]) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
         keys = np.unique(ring[:, 0] * _CELL_SPAN + ring[:, 1])
         band = max(3.0 * p.sigma, 0.006)
         m = (np.abs(self.raw[:, 2] - p.elevation) < band) & (self.raw_is_floor == p.floor)
         m &= np.isin(self._raw_cells, keys)
-        del cell
         return self.raw[m, :2]
 
     def raw_xy(self, thin_index: np.ndarray) -> np.ndarray:
@@ -542,14 +562,21 @@ class _Context:
     def _kind(self, p: Patch) -> str:
         if p.floor:
             return "floor"
-        return "landing" if p.minor >= self.s["landing_min_depth"] else "tread"
+        if p.minor >= self.s["landing_min_depth"]:
+            return "landing"
+        # a landing seen in part: much bigger and deeper than the treads
+        if p.minor >= 1.5 * self._tread_minor:
+            return "landing"
+        return "tread"
 
     def _chain(self, active: list[int]) -> list[int]:
         """Longest path (by node weight) through the patches, upward in elevation."""
         s = self.s
         P = self.patches
-        tread_areas = [P[i].area for i in active if self._kind(P[i]) == "tread"]
-        ref_area = 0.5 * float(np.median(tread_areas)) if tread_areas else 1.0
+        # a node weighs its area against a well-seen tread's (clutter and stray
+        # strips weigh little, so the chain prefers real treads to more nodes)
+        tread_areas = [P[i].area for i in active if self._kind(P[i]) == "tread" and P[i].support >= 30]
+        ref_area = 0.5 * float(np.quantile(tread_areas, 0.75)) if tread_areas else 1.0
         weight = {i: (1.0 if self._kind(P[i]) != "tread" else min(1.0, P[i].area / ref_area)) for i in active}
         max_dz = s["max_riser"] * (s["max_missing"] + 1)
         order = sorted(active, key=lambda i: P[i].elevation)
@@ -569,7 +596,8 @@ class _Context:
                     continue
                 if plan_gap(P[a], P[b], s["cell"]) > gap_max:
                     continue
-                if plan_overlap(P[b], P[a]) > s["max_overlap"] or plan_overlap(P[a], P[b]) > s["max_overlap"]:
+                # (a floor may run on under an open stair)
+                if not P[a].floor and (plan_overlap(P[b], P[a]) > s["max_overlap"] or plan_overlap(P[a], P[b]) > s["max_overlap"]):
                     continue
                 # prefer real steps to skips over missing treads
                 score = best[a] + weight[b] - 0.05 * max(0, round(dz / s["max_riser"]))
@@ -596,6 +624,10 @@ class _Context:
             except ExtractionError as exc:
                 log.info("chain of %d patches not measurable: %s", len(path), exc)
                 stair = None
+            # without labels, a chain must look like a stair: treads seen on at
+            # least half its steps, regular plausible risers
+            if stair is not None and self.strict and min(self.last_observed) < 0.5:
+                stair = None
             if stair is not None and (not self.strict or _plausible(stair, self.s)):
                 out.append(stair)
                 self.chain_indices.append(self._chain_points(path))
@@ -606,21 +638,24 @@ class _Context:
         return out
 
     def stair_up(self, path) -> np.ndarray:
-        """The stair's own up direction: along its tread normals and square to its
-        riser faces (top eigenvector of ``T/|T| - R/|R|`` of the normal scatters)."""
+        """The stair's own up direction: the mean normal of the planes fitted to
+        its treads and landings (weighted by their points). Point normals of a
+        noisy RGB-D frame scatter too much to give it; whole-patch planes do not."""
         P = self.patches
-        tread = np.concatenate([P[i].index for i in path if not P[i].floor])
-        nt = self.normals[tread]
-        box_lo = self.pts[tread].min(axis=0) - 0.05
-        box_hi = self.pts[tread].max(axis=0) + 0.05
-        inside = np.all((self.pts >= box_lo) & (self.pts <= box_hi), axis=1)
-        nr = self.normals[inside & self.vertical & ~self.is_floor]
-        M = nt.T @ nt / len(nt)
-        if len(nr) >= 50:
-            M = M - nr.T @ nr / len(nr)
-        w, v = np.linalg.eigh(M)
-        up = v[:, 2]
-        return up if up[2] >= 0 else -up
+        acc = np.zeros(3)
+        for i in path:
+            p = P[i]
+            if p.floor or p.support < 30:
+                continue
+            pts = self.pts[p.index]
+            c = pts.mean(axis=0)
+            A = np.column_stack([np.ones(len(pts)), pts[:, 0] - c[0], pts[:, 1] - c[1]])
+            coef, *_ = np.linalg.lstsq(A, pts[:, 2], rcond=None)
+            nrm = np.array([-coef[1], -coef[2], 1.0])
+            acc += len(pts) * nrm / np.linalg.norm(nrm)
+        if not acc.any():
+            return np.array([0.0, 0.0, 1.0])
+        return acc / np.linalg.norm(acc)
 
     def _chain_points(self, path) -> np.ndarray:
         """Indices into the cloud of the points near the chain (for the thesis baseline without labels)."""
@@ -630,16 +665,49 @@ class _Context:
         return np.flatnonzero(np.all((local >= lo) & (local <= hi), axis=1))
 
     # ---------------------------------------------------------------- measure
+    def _regular(self, path: list[int]) -> list[int]:
+        """Drop the tread patches that sit between steps: a stair rises by
+        whole risers, so a patch closer than 0.6 riser to its neighbour (a
+        stringer top, a soffit, a shelf) is the one of the two that fits the
+        grid of whole risers worse."""
+        P = self.patches
+        path = list(path)
+        for _ in range(len(path)):
+            z = np.array([P[i].elevation for i in path])
+            gaps = np.diff(z)
+            plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
+            if len(plausible) == 0:
+                return path
+            h = float(np.median(plausible))
+            close = np.flatnonzero(gaps < 0.6 * h)
+            if len(close) == 0:
+                return path
+            j = int(close[0])
+            cands = [k for k in (j, j + 1) if 0 < k < len(path) - 1 and self._kind(P[path[k]]) == "tread"]
+            if not cands:
+                return path
+            base = z[0]
+
+            def misfit(k):
+                r = (z[k] - base) / h
+                return (abs(r - round(r)), -P[path[k]].support)
+
+            drop = max(cands, key=misfit)
+            log.debug("patch at %.3f m sits between steps: dropped", z[drop])
+            del path[drop]
+        return path
+
     def _measure(self, path: list[int]) -> StairParameters:
         P = self.patches
+        path = self._regular(path)
         kinds = [self._kind(P[i]) for i in path]
         # split the chain into flights: (start patch | None, [tread patches], arrival patch | None)
         flights_nodes = []
-        areas = [P[i].area for i, k in zip(path, kinds) if k == "tread"]
         # the chain's first patch is the surface the stair starts from unless it
-        # is just another tread (no floor seen below the stair): a floor split
-        # into pieces by the stair's shadow is still bigger than a tread
-        first_is_start = kinds[0] != "tread" or self.strict or P[path[0]].area > 2.5 * float(np.median(areas))
+        # is just another tread (no floor seen below the stair); without labels
+        # the chain starts on the floor (a floor cut into strips by the stair's
+        # shadow may look no bigger than a tread)
+        first_is_start = kinds[0] != "tread" or self.strict
         start = path[0] if first_is_start else None
         treads: list[int] = []
         for i, k in zip(path[1:] if start is not None else path, kinds[1:] if start is not None else kinds):
@@ -666,6 +734,12 @@ class _Context:
             flights.append(flight)
             frames.append(frame)
             prev_dir = np.array(flight.direction)
+        self.last_observed = [fr["observed"] for fr in frames]
+        # one design: when a flight shows open risers and none shows riser faces, all are open
+        if any(f.open_risers for f in flights) and not any(fr["closed_evidence"] for fr in frames):
+            import dataclasses
+
+            flights = [dataclasses.replace(f, open_risers=True) for f in flights]
         landings = []
         for fi in range(len(flights_nodes) - 1):
             node = flights_nodes[fi][2]
@@ -685,7 +759,7 @@ class _Context:
             method="planes",
         )
 
-    def _local_level(self, node, d, n, t_mid, width, s_lo, s_hi, s_edge):
+    def _local_level(self, node, d, n, t_mid, width, s_lo, s_hi):
         """Elevation of a start/arrival surface right at the flight (inside its
         width, within ``[s_lo, s_hi]`` along the run): a floor's elevation at
         its centroid metres away is not the floor the first riser stands on."""
@@ -793,20 +867,21 @@ class _Context:
             # a handful of points from the extremes: railings and balusters shade
             # the outer centimetres of the treads, so the density there is low
             # and quantile edges that assume even cover would cut it off
-            q = float(np.clip(4.0 / len(pooled_t), 0.0005, 0.02))
+            q = float(np.clip(2.0 / len(pooled_t), 0.0002, 0.02))
             t_lo, t_hi = robust_extent(pooled_t, q)
             width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
             width_sigma = width_v * math.sqrt(2 * q / len(pooled_t))
-            # predicted riser positions from the tread edges (riser i below tread i+1, behind tread i)
+            log.debug("width %.3f from %d tread points (edges %.3f %.3f; per tread %s)", width_v, len(pooled_t),
+                      t_lo, t_hi, np.round(np.c_[lefts, rights][ok], 3).tolist())
+            # predicted riser positions from the tread edges: riser i stands under
+            # the front edge (nosing) of tread i + 1; a tread's back edge, often
+            # hidden under the next nosing, only where there is no front edge
             pred = np.full(risers, np.nan)
             for i in range(risers):
-                cand = []
                 if i + 1 <= risers - 1 and np.isfinite(fronts[i]):
-                    cand.append(fronts[i])  # tread i+1 is fronts[i]
-                if i >= 1 and np.isfinite(backs[i - 1]):
-                    cand.append(backs[i - 1])
-                if cand:
-                    pred[i] = float(np.mean(cand))
+                    pred[i] = fronts[i]
+                elif i >= 1 and np.isfinite(backs[i - 1]):
+                    pred[i] = backs[i - 1]
             pred = _fill_linear(pred)
             g_pred = float(np.nanmedian(np.diff(pred))) if risers >= 2 else 0.28
             g_pred = g_pred if np.isfinite(g_pred) and g_pred > 0.05 else 0.28
@@ -821,10 +896,20 @@ class _Context:
             riser_support = np.zeros(risers, int)
             groups: dict[int, np.ndarray] = {}
 
+            upper = np.zeros(risers, bool)
+            lower_found = upper_found = 0
+
             def search(i, centre):
                 lo, hi = levels[i], levels[i + 1]
-                band = (zv > lo + 0.2 * (hi - lo)) & (zv < hi - 0.2 * (hi - lo))
-                sel = np.flatnonzero(facing & lateral & band & (np.abs(sv - centre) < 0.45 * g_pred))
+                # the lower part of the riser face first: a nosing bar's front
+                # face stands proud of the riser in the top few centimetres. Seen
+                # from below, only the top part shows; it is then a nosing line
+                # (like a tread's front edge) until the nosing is known
+                near = facing & lateral & (np.abs(sv - centre) < 0.45 * g_pred)
+                sel = np.flatnonzero(near & (zv > lo + 0.15 * (hi - lo)) & (zv < hi - 0.4 * (hi - lo)))
+                upper[i] = len(sel) < s["riser_min_points"]
+                if upper[i]:
+                    sel = np.flatnonzero(near & (zv >= hi - 0.4 * (hi - lo)) & (zv < hi - 0.05 * (hi - lo)))
                 if len(sel) < s["riser_min_points"]:
                     return False
                 c, sig, sup = robust_centre(sv[sel])
@@ -835,42 +920,18 @@ class _Context:
             for i in range(risers):
                 search(i, pred[i])
             found = riser_support > 0
+            idx = np.arange(risers)
             if found.sum() >= 2 and not found.all():
                 # risers the tread edges placed badly (sparse treads): look again
                 # where the measured risers say they should be
-                idx = np.arange(risers)
                 line = np.polyfit(idx[found], riser_pos[found], 1)
                 for i in idx[~found]:
-                    if not search(i, np.polyval(line, i)):
-                        riser_pos[i] = np.nan
+                    search(i, np.polyval(line, i))
                 found = riser_support > 0
-                # still unseen: the nosing line of good tread edges, shifted by the
-                # nosing measured where both are seen; else the regular spacing
-                nosing = [
-                    riser_pos[i] - fronts[i]
-                    for i in idx[found]
-                    if i < risers - 1 and np.isfinite(fronts[i]) and P[tread_patch[i + 1]].support >= 40
-                ]
-                shift = float(np.median(nosing)) if nosing else 0.0
-                log.debug("nosing shifts %s fronts %s", np.round(nosing, 3).tolist(), np.round(fronts, 3).tolist())
-                line = np.polyfit(idx[found], riser_pos[found], 1)
-                for i in idx[~found]:
-                    # front edges (nosings) are what a scanner sees of a tread from
-                    # above or below; the back edge hides under the next nosing
-                    guess = np.polyval(line, i)
-                    edge = []
-                    if i < risers - 1 and tread_patch[i + 1] is not None and P[tread_patch[i + 1]].support >= 40:
-                        edge.append(fronts[i] + shift)
-                    elif i == risers - 1:
-                        axy = self.raw_xy(P[arrival].index)
-                        a_s, a_t = axy @ d, axy @ n
-                        near = (np.abs(a_t - t_mid) < 0.42 * width_v) & (a_s > guess - 0.45 * g_pred)
-                        if near.sum() >= 20:
-                            edge.append(robust_extent(a_s[near], float(np.clip(4.0 / near.sum(), 0.0005, 0.02)))[0] + shift)
-                    # a tread seen in part has its edge inside: trust it only near the spacing
-                    edge = [e for e in edge if abs(e - guess) < 0.2 * g_pred]
-                    riser_pos[i] = float(np.mean(edge)) if edge else float(guess)
-                    riser_sigma[i] = 0.01 if edge else 0.02
+            lower_found = int(np.count_nonzero((riser_support > 0) & ~upper))
+            upper_found = int(np.count_nonzero((riser_support > 0) & upper))
+            riser_pos, riser_sigma = self._settle_risers(riser_pos, riser_sigma, riser_support, upper, pred, fronts,
+                                                         tread_patch, arrival, d, n, t_mid, width_v, g_pred)
             groups = list(groups.values())
             d_new = _pooled_minor_axis(groups, min_ratio=20.0) if sum(len(g) for g in groups) >= 40 and len(groups) >= 2 else None
             if d_new is None:
@@ -883,11 +944,35 @@ class _Context:
             if converged:
                 break
         d, n = frame(d)
+        # the width, once more in the final frame, from the treads and the riser
+        # faces together: balusters and walls shade the ends of the treads from
+        # a scanner, while it sees the risers across their whole width
+        xy = pts[:, :2]
+        sv, tv, zv = xy @ d, xy @ n, pts[:, 2]
+        facing = self.vertical & (np.abs(self.normals[:, :2] @ d) > 0.8) & ~self.is_floor
+        side = [raw_tread[i] @ n for i in tread_ids]
+        # (not the first and top risers: there the face may run on into a
+        # landing's edge, wider than the flight)
+        for i in np.flatnonzero(riser_support[1:-1] > 0) + 1:
+            lo, hi = levels[i], levels[i + 1]
+            sel = np.flatnonzero(
+                facing & (zv > lo + 0.15 * (hi - lo)) & (zv < hi - 0.4 * (hi - lo))
+                & (np.abs(sv - riser_pos[i]) < 0.015 + 3 * riser_sigma[i] * math.sqrt(max(riser_support[i], 1)))
+                & (np.abs(tv - t_mid) < 0.5 * width_v + 0.04)
+            )
+            if len(sel):
+                side.append(self.raw_xy(sel) @ n)
+        pooled_t = np.concatenate(side)
+        # the second point from either end: the rims are so thinly covered that
+        # any quantile which assumes even cover would cut them off
+        q = float(np.clip(2.0 / len(pooled_t), 0.0002, 0.02))
+        t_lo, t_hi = robust_extent(pooled_t, q)
+        width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
+        width_sigma = width_v * math.sqrt(2 * q / len(pooled_t))
         log.debug("riser positions %s (predicted %s, support %s)", np.round(riser_pos, 3).tolist(), np.round(pred, 3).tolist(), riser_support.tolist())
         # the start and arrival surfaces measured where the flight meets them
-        g_first = riser_pos[1] - riser_pos[0] if risers >= 2 else 0.28
-        start_level = self._local_level(start, d, n, t_mid, width_v, riser_pos[0] - 0.5, riser_pos[0] - 0.03, riser_pos[0])
-        end_level = self._local_level(arrival, d, n, t_mid, width_v, riser_pos[-1] + 0.03, riser_pos[-1] + 0.5, riser_pos[-1])
+        start_level = self._local_level(start, d, n, t_mid, width_v, riser_pos[0] - 0.5, riser_pos[0] - 0.03)
+        end_level = self._local_level(arrival, d, n, t_mid, width_v, riser_pos[-1] + 0.03, riser_pos[-1] + 0.5)
         if start_level is not None:
             levels[0] = start_level.value
         else:
@@ -895,7 +980,6 @@ class _Context:
             start_level = Measured(levels[0], max(h_spread, 0.003), 0, 0.0)
         levels[-1] = end_level.value
         heights = np.diff(levels)
-        del g_first
         goings = np.diff(riser_pos)
         if risers >= 2 and (np.any(goings <= 0.02) or np.any(goings > 2 * s["max_going"])):
             raise ExtractionError(f"{self.source}: goings {np.round(goings, 3).tolist()} m are not a flight")
@@ -935,14 +1019,94 @@ class _Context:
             start=(float(start_xy[0] + o[0]), float(start_xy[1] + o[1]), float(levels[0] + o[2])),
             end=(float(end_xy[0] + o[0]), float(end_xy[1] + o[1]), float(levels[-1] + o[2])),
             winder=winder,
+            open_risers=self._open_risers(tread_ids, lower_found, upper_found, risers, start),
         )
         o2 = self.origin[2]
         frame_info = dict(
+            observed=len(tread_ids) / max(risers - 1, 1),
+            closed_evidence=lower_found > 0.3 * risers,
             d=d, n=n, t_mid=t_mid, width=width_v, s0=riser_pos[0], s1=riser_pos[-1], levels=levels,
             start_level=Measured(start_level.value + o2, start_level.uncertainty, start_level.support, start_level.residual),
             end_level=Measured(end_level.value + o2, end_level.uncertainty, end_level.support, end_level.residual),
         )
         return flight, frame_info
+
+    def _settle_risers(self, face, face_sigma, face_support, upper, pred, fronts, tread_patch, arrival, d, n, t_mid, width, g):
+        """Every riser's plan position from what was seen of it.
+
+        Two kinds of evidence: the riser's face (vertical points facing the run),
+        and the front edge (nosing) of the tread above it, shifted by the nosing
+        measured where both are seen (for the top riser, the front edge of the
+        arrival surface). A robust line through them gives the flight's regular
+        spacing; a face or an edge far off that line is something else (a
+        tread seen in part, a stray vertical surface) and the line stands in.
+
+        Returns the positions along the run and their standard uncertainties.
+        """
+        P = self.patches
+        risers = len(face)
+        idx = np.arange(risers)
+        face = np.array(face, float)
+        seen = face_support > 0
+        found = seen & ~upper  # faces seen low down: the riser itself
+        nose = seen & upper  # only their tops: possibly a nosing bar's front
+
+        def good(i):
+            return i < risers - 1 and tread_patch[i + 1] is not None and P[tread_patch[i + 1]].support >= 20 and np.isfinite(fronts[i])
+
+        strong = found & (face_support >= 30)
+        edge = np.array([fronts[i] if good(i) else np.nan for i in idx])
+        arrival_edge = np.nan
+        if P[arrival].support:
+            axy = self.edge_xy(P[arrival])
+            a_s, a_t = axy @ d, axy @ n
+            near = (np.abs(a_t - t_mid) < 0.42 * width) & (a_s > pred[-1] - 0.5 * g)
+            if near.sum() >= 20:
+                arrival_edge = robust_extent(a_s[near], float(np.clip(2.0 / near.sum(), 0.0002, 0.02)))[0]
+        # the nosing: how far a tread's front edge stands proud of the riser under
+        # it, from the faces seen with their treads; without faces, from the top
+        # riser (the arrival's edge has no nosing) against the treads' spacing
+        nosing = [face[i] - fronts[i] for i in idx[found] if good(i)]
+        if not nosing and found.any() and nose.any():
+            # faces low down on some risers and only at the top on others
+            line = np.polyfit(idx[found], face[found], 1) if len(np.unique(idx[found])) >= 2 else None
+            if line is not None:
+                nosing = list(np.polyval(line, idx[nose]) - face[nose])
+        shift = float(np.median(nosing)) if nosing else 0.0
+        ok_edge = np.isfinite(edge)
+        if not nosing and np.isfinite(arrival_edge) and len(np.unique(idx[ok_edge])) >= 2:
+            top = np.polyval(np.polyfit(idx[ok_edge], edge[ok_edge], 1), risers - 1)
+            if -0.01 <= arrival_edge - top <= 0.06:
+                shift = float(arrival_edge - top)
+        edge = edge + shift
+        # the tops of riser faces are nosing lines too
+        face[nose] += shift
+        found = seen
+        edge[-1] = arrival_edge
+        # the line: through the strong faces when there are enough, else through everything seen
+        if strong.sum() >= 3:
+            xi, xv = idx[strong], face[strong]
+        else:
+            xi = np.r_[idx[found], idx[np.isfinite(edge)]]
+            xv = np.r_[face[found], edge[np.isfinite(edge)]]
+        tol = max(0.05 * g, 0.012)
+        if len(np.unique(xi)) >= 2:
+            # Theil-Sen: one riser found in the wrong place must not tilt the line
+            line = _theil_sen(xi, xv)
+            keep = np.abs(xv - np.polyval(line, xi)) <= tol
+            if len(np.unique(xi[keep])) >= 2:
+                line = np.polyfit(xi[keep], xv[keep], 1)
+            ref = np.polyval(line, idx)
+        else:
+            ref = np.where(found, face, np.where(np.isfinite(edge), edge, pred))
+        out = ref.copy()
+        sigma = np.full(risers, 0.02)
+        for i in idx:
+            if found[i] and abs(face[i] - ref[i]) <= tol:
+                out[i], sigma[i] = face[i], face_sigma[i]
+            elif np.isfinite(edge[i]) and abs(edge[i] - ref[i]) <= tol:
+                out[i], sigma[i] = edge[i], 0.006
+        return out, sigma
 
     def _is_winder(self, tread_ids, d, n, t_mid, width) -> bool:
         """Winders: treads whose long edges are not square to the run (wedges
@@ -1005,11 +1169,26 @@ class _Context:
             h = h[plausible]
             if len(h) < 20:
                 continue
-            # the rail's centre line: the median of the points in the rail-sized
-            # band under its top (its sides, seen from either station; balusters
-            # end below the centre and barely reach into the band)
-            top = float(np.quantile(h, 0.995))
-            values.append((float(np.median(h[h >= top - 0.045])), int(sel.sum())))
+            # the rail is the densest height (balusters spread evenly below it,
+            # the next flight's rail passes at other heights); a scanner sees its
+            # top face, and from below its bottom face too: the centre line is
+            # between the two, else half a typical rail under the top
+            from scipy.ndimage import gaussian_filter1d
+
+            edges = np.arange(0.3, 1.5 + 0.005, 0.005)
+            dens = gaussian_filter1d(np.histogram(h, bins=edges)[0].astype(float), 1.5)
+            from scipy.signal import find_peaks
+
+            k = int(np.argmax(dens))
+            peaks, _ = find_peaks(dens, height=0.3 * dens[k])
+            step = edges[1] - edges[0]
+            partner = [p_ for p_ in peaks if 0.025 <= abs(p_ - k) * step <= 0.08]
+            if partner:
+                other = max(partner, key=lambda p_: dens[p_])
+                centre = 0.5 * (edges[k] + edges[other]) + 0.5 * step
+            else:
+                centre = edges[k] + 0.5 * step - 0.02
+            values.append((float(centre), int(sel.sum())))
         if not values:
             return None
         v = np.array([a for a, _ in values])
@@ -1042,6 +1221,15 @@ def _pooled_minor_axis(groups, min_ratio: float = 2.5) -> np.ndarray | None:
     if w[0] <= 0 or w[1] / max(w[0], 1e-18) < min_ratio:
         return None
     return v[:, 0]
+
+
+def _theil_sen(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Robust line ``(slope, intercept)``: the median of the pairwise slopes."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    i, j = np.triu_indices(len(x), 1)
+    ok = x[j] != x[i]
+    slope = float(np.median((y[j] - y[i])[ok] / (x[j] - x[i])[ok]))
+    return np.array([slope, float(np.median(y - slope * x))])
 
 
 def _fill_linear(values: np.ndarray) -> np.ndarray:
@@ -1128,3 +1316,58 @@ def classify_stair(flights, landings=()) -> tuple[str, str]:
     if all(m == 0 for m in mags):
         return "TWO_STRAIGHT_RUN_STAIR", "none"
     return "NOTDEFINED", turn
+
+
+# --------------------------------------------------------------------------- files
+def write_stair_parameters(scan, output, *, method: str = "planes", unlabelled: bool = False,
+                           read_options: dict | None = None, **extract_options) -> list[StairParameters]:
+    """Read a scan, measure its stairs and write them as JSON (``schemas/stair_parameters.schema.json``).
+
+    The file is ``{"schema_version", "source", "method", "stairs": [StairParameters...]}``
+    and is written even when no staircase is found (``stairs: []``); then
+    :class:`~scan2ifc.errors.NoStairFound` is raised so that the CLI exits 3.
+
+    Raises
+    ------
+    ReadError
+        The scan cannot be read, or has no ``label`` field and ``unlabelled`` is false.
+    NoStairFound
+        No staircase in the scan (after the file is written).
+    """
+    import json
+
+    from ..atomic import write_text
+    from ..errors import NoStairFound, ReadError
+    from ..io import read
+    from ..types import SCHEMA_VERSION, to_dict
+
+    cloud = read(scan, **(read_options or {}))
+    labels = cloud.labels
+    if labels is None and not unlabelled:
+        raise ReadError(
+            f"{scan}: no 'label' field; classify the scan first (scan2ifc classify) "
+            "or pass --unlabelled for a raw RGB-D frame"
+        )
+    stairs = extract_stairs(cloud, None if unlabelled else labels, method=method, **extract_options)
+    doc = {
+        "schema_version": SCHEMA_VERSION,
+        "source": str(scan),
+        "method": method,
+        "stairs": [to_dict(s) for s in stairs],
+    }
+    write_text(output, json.dumps(doc, indent=1) + "\n")
+    if not stairs:
+        raise NoStairFound(f"{scan}: no staircase found (wrote {output} with no stairs)")
+    return stairs
+
+
+def _default_settings() -> dict:
+    """The planes method's settings at their defaults (the keyword arguments of :func:`extract_stair`)."""
+    import inspect
+
+    skip = {"method", "thesis_cell", "thesis_group_gap", "name"}
+    return {
+        k: p.default
+        for k, p in inspect.signature(extract_stair).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and k not in skip
+    }

@@ -173,7 +173,11 @@ def _keys_ij(keys: np.ndarray) -> np.ndarray:
     return np.stack([i, j], axis=1)
 
 
-def _make_patch(xyz: np.ndarray, index: np.ndarray, cell: float, floor: bool) -> Patch | None:
+def fit_patch(xyz: np.ndarray, index: np.ndarray, cell: float, floor: bool) -> Patch | None:
+    """A robust horizontal plane through the points ``xyz[index]``, as a :class:`Patch`.
+
+    ``None`` when fewer than three points survive the outlier clipping.
+    """
     pts = xyz[index]
     # least-squares plane z = a + b x + c y, then clip outliers twice: nosing
     # roundings, clutter and the tops of risers should not pull the elevation
@@ -305,7 +309,7 @@ def _components(xyz, members, cell, min_points, min_area, is_floor) -> list[Patc
         idx = members[order[bounds[c] : bounds[c + 1]]]
         if len(idx) < min_points:
             continue
-        patch = _make_patch(xyz, idx, cell, is_floor)
+        patch = fit_patch(xyz, idx, cell, is_floor)
         if patch is not None and patch.area >= min_area and patch.support >= min_points:
             out.append(patch)
     return out
@@ -325,3 +329,4 @@ def plan_overlap(upper: Patch, lower: Patch) -> float:
     if len(upper.cells) == 0:
         return 0.0
     return float(np.isin(upper.cells, lower.cells).mean())
+

@@ -59,6 +59,62 @@ def _dbscan(xyz: np.ndarray, eps: float, min_points: int, backend: str) -> np.nd
     return DBSCAN(eps=eps, min_samples=min_points).fit_predict(xyz)
 
 
+def _attach_railings(centres, voxel_cluster, inverse, labels, gap) -> np.ndarray:
+    """Cluster id per point, with railing-only clusters merged into the nearest stair cluster."""
+    from ..constants import Label
+
+    point_cluster = voxel_cluster[inverse].copy()
+    ids = [c for c in np.unique(voxel_cluster) if c >= 0]
+    if len(ids) < 2:
+        return point_cluster
+    is_stair = labels == int(Label.STAIR)
+    stair_share = {c: float(is_stair[point_cluster == c].mean()) for c in ids}
+    stairs = [c for c in ids if stair_share[c] >= 0.2]
+    if not stairs:
+        return point_cluster
+    trees = {c: cKDTree(centres[voxel_cluster == c]) for c in stairs}
+    for c in ids:
+        if c in stairs:
+            continue
+        pts = centres[voxel_cluster == c]
+        dist = {s: float(trees[s].query(pts, k=1)[0].min()) for s in stairs}
+        best = min(dist, key=dist.get)
+        if dist[best] <= gap:
+            point_cluster[point_cluster == c] = best
+    return point_cluster
+
+
+def _merge_near(centres, point_cluster, inverse, gap) -> np.ndarray:
+    """Merge clusters whose closest voxels are within ``gap`` (union-find over cluster pairs)."""
+    voxel_label = np.full(len(centres), -1)
+    voxel_label[inverse] = point_cluster
+    ids = [c for c in np.unique(voxel_label) if c >= 0]
+    if len(ids) < 2 or gap <= 0:
+        return point_cluster
+    parent = {c: c for c in ids}
+
+    def root(c):
+        while parent[c] != c:
+            c = parent[c]
+        return c
+
+    pts = {c: centres[voxel_label == c] for c in ids}
+    trees = {c: cKDTree(pts[c]) for c in ids}
+    lo = {c: pts[c].min(axis=0) for c in ids}
+    hi = {c: pts[c].max(axis=0) for c in ids}
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            if np.any(lo[a] - hi[b] > gap) or np.any(lo[b] - hi[a] > gap):
+                continue
+            small, big = (a, b) if len(pts[a]) <= len(pts[b]) else (b, a)
+            if trees[big].query(pts[small], k=1, distance_upper_bound=gap)[0].min() <= gap:
+                parent[root(a)] = root(b)
+    out = point_cluster.copy()
+    for c in ids:
+        out[point_cluster == c] = root(c)
+    return out
+
+
 def find_stair_instances(
     cloud: PointCloud,
     labels: np.ndarray | None = None,
@@ -70,6 +126,8 @@ def find_stair_instances(
     voxel: float = 0.04,
     stair_labels: tuple[int, ...] = tuple(int(v) for v in STAIR_LABELS),
     backend: str = "auto",
+    railing_gap: float = 1.2,
+    merge_gap: float = 0.5,
 ) -> list[np.ndarray]:
     """Index arrays of the points of each staircase, biggest first.
 
@@ -89,6 +147,15 @@ def find_stair_instances(
         Thinning before clustering (metres); must be well below ``eps``.
     stair_labels : label codes that belong to a staircase (Stair, Railing).
     backend : "auto", "open3d" or "sklearn"
+    railing_gap : float
+        A cluster of (mostly) railing points joins the nearest stair cluster
+        within this distance (metres): a handrail on sparse posts may not touch
+        the flight within eps (it runs about a metre above the treads), but it
+        belongs to that staircase.
+    merge_gap : float
+        Clusters closer than this (metres) are one staircase: the flights of a
+        half-turn stair a well apart, joined by a landing the scanner barely
+        saw, fall apart at the thesis's eps.
 
     Returns
     -------
@@ -114,6 +181,8 @@ def find_stair_instances(
             log.info("automatic DBSCAN eps: %.3f m", eps)
     voxel_cluster = _dbscan(centres, eps, min_points, backend)
     point_cluster = voxel_cluster[inverse]
+    point_cluster = _attach_railings(centres, voxel_cluster, inverse, labels[cand], railing_gap)
+    point_cluster = _merge_near(centres, point_cluster, inverse, merge_gap)
     out = []
     for c in np.unique(point_cluster):
         if c < 0:

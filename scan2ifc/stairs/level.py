@@ -60,9 +60,11 @@ def _refine_up(normals: np.ndarray, up: np.ndarray, angles=(0.5, 0.2, 0.08)) -> 
     return up, used
 
 
-def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01) -> np.ndarray:
+def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> np.ndarray:
     """Up from scratch: among the dominant normal directions, the one whose
-    biggest plane is the lowest of its planes (the floor)."""
+    biggest plane is the lowest of its planes (the floor). With a
+    ``viewpoint`` (the sensor of an RGB-D frame, at its coordinate origin),
+    the sensor must be above that floor, which settles the sign."""
     from scipy.cluster.vq import kmeans2
 
     both = np.vstack([normals, -normals])
@@ -84,6 +86,8 @@ def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01) -> np
         # the floor carries the scene: almost everything lies above it
         above = float(np.mean(allz >= peak - 0.05))
         score = hist.max() * above
+        if viewpoint is not None and float(viewpoint @ c) < peak:
+            score *= 0.01  # a camera looks down at the floor, not up from under it
         if score > best_score:
             best, best_score = c, score
     return best
@@ -129,7 +133,10 @@ def estimate_up(
     flat = flatness > 0.8
     pts, normals = pts[flat], normals[flat]
     if isinstance(up_hint, str) and up_hint == "auto":
-        return _auto_up(pts, normals)
+        # an RGB-D frame is in sensor coordinates: its origin is the camera
+        sensor = -np.asarray(cloud.offset, float)
+        near = np.linalg.norm(np.median(pts, axis=0) - sensor) < 15.0
+        return _auto_up(pts, normals, viewpoint=sensor if near else None)
     hint = np.array([0.0, 0.0, 1.0]) if (isinstance(up_hint, str) and up_hint == "z") else np.asarray(up_hint, float)
     if hint.shape != (3,) or not np.linalg.norm(hint) > 0:
         check_param(False, "up_hint", "level_cloud", '"z", "auto" or a non-zero 3-vector', up_hint)

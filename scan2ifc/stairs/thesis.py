@@ -3,9 +3,9 @@
 
 1. a plan grid of ``cell`` metres; every cell takes the highest z of its points
    ("shifting the staircase upwards": only the top surfaces remain);
-2. the cell elevations are grouped (a new group where sorted elevations jump by
-   more than ``group_gap``); the most frequent elevations - groups much bigger
-   than the typical one - are the landings;
+2. the cell elevations are grouped at the peaks of their histogram (the most
+   frequent z values, at least ``group_gap`` apart); groups much bigger than the
+   typical one are the landings;
 3. the stair is cut at the landings into parts a, b, c...; per part, with its
    run along the plan axis (x or y) its elevations rise along:
 
@@ -21,8 +21,8 @@
 Deviations from the thesis, all in its favour: railings are removed by their
 label instead of by inspecting DBSCAN clusters by hand, the run axis of a part
 is chosen automatically (the thesis fixed it per dataset), and the step groups
-use a gap threshold rather than the thesis's 0.1625 m band (which merges risers
-lower than that).
+are histogram peaks rather than the thesis's 0.1625 m band (which merges risers
+lower than that, and which the scattered riser-top cells of a TLS scan bridge).
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def extract_stair_thesis(
     ----------
     cloud, labels, index : as :func:`scan2ifc.stairs.extract_stair`.
     cell : grid cell of the max-z grid (metres).
-    group_gap : sorted cell elevations further apart than this start a new step group (metres).
+    group_gap : smallest distance between two step levels (metres).
     landing_ratio : a group with this many times the median group's cells is a landing.
     min_group_cells : smaller groups are noise.
     """
@@ -78,14 +78,24 @@ def extract_stair_thesis(
     origin = cloud.offset + np.round(np.median(cloud.xyz[index] - cloud.offset, axis=0))
     local = cloud.xyz[index] - origin
     xy, zc, _ = _grid_max_z(local[:, :2], local[:, 2], cell)
-    order = np.argsort(zc)
-    zs = zc[order]
-    breaks = np.flatnonzero(np.diff(zs) > group_gap) + 1
-    bounds = np.r_[0, breaks, len(zs)]
+    # step levels: the peaks of the histogram of cell elevations (the most
+    # frequent z values); each cell joins the nearest peak within half the gap
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal import find_peaks
+
+    bin_ = 0.01
+    lo = zc.min() - bin_
+    hist = np.bincount(((zc - lo) / bin_).astype(int)).astype(float)
+    peaks, _ = find_peaks(gaussian_filter1d(hist, 0.7), height=min_group_cells, distance=max(1, int(group_gap / bin_)))
+    levels = lo + (peaks + 0.5) * bin_
     groups = []
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
-        if hi - lo >= min_group_cells:
-            groups.append(order[lo:hi])
+    if len(levels):
+        nearest = np.abs(zc[:, None] - levels[None, :]).argmin(axis=1)
+        close = np.abs(zc - levels[nearest]) <= group_gap / 2
+        for k in range(len(levels)):
+            g = np.flatnonzero(close & (nearest == k))
+            if len(g) >= min_group_cells:
+                groups.append(g)
     if len(groups) < 2:
         raise ExtractionError(f"{src}: fewer than two step levels in the max-z grid")
     sizes = np.array([len(g) for g in groups])

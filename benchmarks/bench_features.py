@@ -1,0 +1,142 @@
+#!/usr/bin/env python
+"""Feature throughput: scan2ifc.features against pgeof (and scipy) on the same cloud, same run.
+
+    python benchmarks/bench_features.py                 # 1 M points, one core
+    python benchmarks/bench_features.py --points 5000000 --threads 2
+
+Prints points/s of
+  * ours, one scale at full resolution (radius 5 cm), the like-for-like comparison;
+  * ours, the default multi-scale pyramid (what the classifier uses);
+  * pgeof: radius_search (5 cm, max 64 neighbours) + compute_features, on the
+    cloud as given and Morton-sorted (pgeof's best case), and knn_search (k = 20);
+  * scipy cKDTree (k = 20) + numpy eigh, on a subsample (it is slow);
+and the ratio ours / best pgeof. Thread counts are pinned before the libraries load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+ap.add_argument("--points", type=int, default=1_000_000)
+ap.add_argument("--threads", type=int, default=1)
+ap.add_argument("--radius", type=float, default=0.05)
+ap.add_argument("--no-pgeof", action="store_true")
+args = ap.parse_args()
+for var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[var] = str(args.threads)
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from scan2ifc.features import ALL_FEATURES, compute_features  # noqa: E402
+from scan2ifc.features.compute import spatial_order  # noqa: E402
+from scan2ifc.types import PointCloud  # noqa: E402
+
+
+def make_cloud(n: int) -> PointCloud:
+    try:
+        from scan2ifc.synth import simulate
+
+        return simulate("half_turn", seed=11, n_points=n, mode="tls").cloud
+    except ImportError:  # the simulator is optional here: the six faces of a box room
+        rng = np.random.default_rng(0)
+        size = np.array([8.0, 6.0, 3.0])
+        xyz = rng.random((n, 3)) * size
+        axis = rng.integers(0, 3, n)
+        xyz[np.arange(n), axis] = np.where(rng.random(n) < 0.5, 0.0, size[axis])
+        return PointCloud(xyz + 1e5)
+
+
+def timed(fn, repeat=1):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def pgeof_radius(xyz, r):
+    import pgeof
+
+    nn, _ = pgeof.radius_search(xyz, xyz, r, 64)
+    k = (nn >= 0).sum(axis=1)
+    ptr = np.r_[0, np.cumsum(k)].astype(np.uint32)
+    return pgeof.compute_features(xyz, nn[nn >= 0].astype(np.uint32), ptr, k_min=3)
+
+
+def pgeof_knn(xyz, k):
+    import pgeof
+
+    nn, _ = pgeof.knn_search(xyz, xyz, k)
+    ptr = np.arange(0, k * len(xyz) + 1, k, dtype=np.uint32)
+    return pgeof.compute_features(xyz, nn.reshape(-1), ptr, k_min=3)
+
+
+def scipy_knn(xyz, k):
+    from scipy.spatial import cKDTree
+
+    _, nn = cKDTree(xyz).query(xyz, k=k, workers=args.threads)
+    nb = xyz[nn]
+    nb = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", nb, nb) / k
+    return np.linalg.eigh(cov)[0]
+
+
+def main() -> int:
+    cloud = make_cloud(args.points)
+    n = len(cloud)
+    print(f"cloud: {n} points ({cloud.source or 'generated'}), {args.threads} thread(s), radius {args.radius} m")
+    # warm up the compiled kernels (numba caches them on disk; loading costs once per process)
+    small = cloud.select(np.arange(min(n, 20000)))
+    compute_features(small, radii=(args.radius,), voxels_per_radius=None)
+    compute_features(small)
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rows = []
+    t, tab = timed(lambda: compute_features(cloud, radii=(args.radius,), voxels_per_radius=None,
+                                            features=ALL_FEATURES), repeat=2)
+    rows.append((f"ours: 1 scale, full resolution, {len(tab.names)} features", t, n))
+    k_med = np.median(tab.column(f"density_r{int(round(args.radius * 1000))}mm")) * 4 / 3 * np.pi * args.radius**3
+    del tab
+    t, tab = timed(lambda: compute_features(cloud), repeat=2)
+    rows.append((f"ours: default pyramid, {len(tab.names)} features", t, n))
+    del tab
+    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    best_pgeof = None
+    if not args.no_pgeof:
+        xyz = cloud.local_xyz()
+        t, _ = timed(lambda: pgeof_radius(xyz, args.radius))
+        rows.append(("pgeof radius (as given)", t, n))
+        best_pgeof = t
+        xs = np.ascontiguousarray(xyz[spatial_order(xyz, args.radius)])
+        t, _ = timed(lambda: pgeof_radius(xs, args.radius))
+        rows.append(("pgeof radius (Morton-sorted)", t, n))
+        best_pgeof = min(best_pgeof, t)
+        t, _ = timed(lambda: pgeof_knn(xs, 20))
+        rows.append(("pgeof knn k=20 (Morton-sorted)", t, n))
+        best_pgeof = min(best_pgeof, t)
+        m = min(n, 200_000)
+        t, _ = timed(lambda: scipy_knn(xs[:m].astype(np.float64), 20))
+        rows.append(("scipy cKDTree k=20 + numpy eigh", t, m))
+    print(f"\n{'method':<44}{'seconds':>10}{'M points/s':>12}")
+    for name, t, m in rows:
+        print(f"{name:<44}{t:>10.3f}{m / t / 1e6:>12.3f}")
+    ours = rows[0][1]
+    if k_med is not None:
+        print(f"\nmedian neighbours at {args.radius} m: {k_med:.0f}")
+    if best_pgeof:
+        print(f"ratio ours (1 scale, full res.) / best pgeof: {best_pgeof / ours:.2f}x")
+        print(f"ratio ours (default pyramid) / best pgeof:   {best_pgeof / rows[1][1]:.2f}x")
+    print(f"peak RSS: {rss1 / 1024:.0f} MB after ours (cloud + features; {rss0 / 1024:.0f} MB before)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

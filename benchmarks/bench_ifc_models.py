@@ -1,0 +1,119 @@
+"""Stairs we did not make: virtual TLS scans of the staircases in public IFC models, and a real Kinect frame.
+
+For each stair catalogued in ../shared/data/README.md, the stair's tessellated geometry (and the slabs
+around it) is scanned by the simulator's scanner from stations around it; the scan then goes through
+the whole pipeline (classifier included) and, separately, through the extraction alone with the
+scanner's true labels. Printed per stair: expected vs measured risers, riser height, going, width.
+
+    python benchmarks/bench_ifc_models.py [--points 800000] [--noise 0.002]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ifc_scenes import EXPECTED, SHARED, stair_scene  # noqa: E402
+
+
+def scan_stair(exp, n_points, noise, seed):
+    from scan2ifc.synth import scan_mesh, stations_around
+
+    v, t, lab, inst, box = stair_scene(exp)
+    stair_v = v[np.unique(t[lab != 33].ravel())]
+    stations = stations_around(stair_v, count=3, levels=(box[0, 2], box[1, 2]))
+    cloud = scan_mesh(v, t, lab, inst, stations, n_points=n_points, noise=noise, seed=seed)
+    lo, hi = box[0] - [2.5, 2.5, 1.0], box[1] + [2.5, 2.5, 3.0]
+    keep = np.all((cloud.xyz >= lo) & (cloud.xyz <= hi), axis=1)
+    return cloud.select(keep)
+
+
+def summarise(stairs):
+    flights = [f for s in stairs for f in s.flights]
+    if not flights:
+        return None
+    w = np.array([f.risers for f in flights], float)
+    return {
+        "risers": int(sum(f.risers for f in flights)),
+        "flights": len(flights),
+        "riser_height": float(np.average([f.riser_height.value for f in flights], weights=w)),
+        "going": float(np.average([f.going.value for f in flights], weights=w)),
+        "width": float(np.average([f.width.value for f in flights], weights=w)),
+    }
+
+
+def kinect_row():
+    from scan2ifc.io import read
+    from scan2ifc.pipeline import run_pipeline
+
+    path = SHARED / "stair-perception-kinect2" / "0001_cloud.pcd"
+    if not path.is_file():
+        return None
+    try:
+        r = run_pipeline(read(path), None)
+        return summarise(r.stairs)
+    except Exception as exc:  # report, don't crash the table
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", type=float, default=8e5)
+    ap.add_argument("--noise", type=float, default=0.002)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args(argv)
+    if not SHARED.is_dir():
+        print(f"{SHARED} is absent: nothing to measure")
+        return 0
+    from scan2ifc.pipeline import run_pipeline
+    from scan2ifc.stairs import extract_stairs
+
+    hdr = f"{'model':<34} {'mode':<9} {'risers':>11} {'riser mm':>15} {'going mm':>15} {'width mm':>15} {'s':>5}"
+    print(hdr)
+    print("-" * len(hdr))
+    errs = {"pipeline": [], "labels": []}
+    for exp in EXPECTED:
+        if not (SHARED / exp.file).is_file():
+            continue
+        cloud = scan_stair(exp, int(args.points), args.noise, args.seed)
+        for mode in ("labels", "pipeline"):
+            t0 = time.perf_counter()
+            try:
+                if mode == "pipeline":
+                    got = summarise(run_pipeline(cloud.with_attributes(label=np.zeros(len(cloud), np.uint8)), None).stairs)
+                else:
+                    got = summarise(extract_stairs(cloud, cloud.attributes["label"]))
+            except Exception as exc:
+                got = {"error": f"{type(exc).__name__}: {exc}"}
+            dt = time.perf_counter() - t0
+            name = f"{Path(exp.file).stem}[{exp.stair}]"
+            if not got or "error" in got:
+                print(f"{name:<34} {mode:<9} {'not found' if not got else got['error'][:80]}")
+                continue
+            errs[mode].append((got["risers"] == exp.risers, abs(got["riser_height"] - exp.riser_height),
+                               abs(got["going"] - exp.going), abs(got["width"] - exp.width)))
+            print(
+                f"{name:<34} {mode:<9} {got['risers']:>4} / {exp.risers:<4} "
+                f"{1000 * got['riser_height']:7.1f}/{1000 * exp.riser_height:<7.1f} "
+                f"{1000 * got['going']:7.1f}/{1000 * exp.going:<7.1f} "
+                f"{1000 * got['width']:7.0f}/{1000 * exp.width:<7.0f} {dt:5.1f}"
+            )
+    for mode, rows in errs.items():
+        if rows:
+            a = np.array(rows, float)
+            print(f"{mode}: risers exact {a[:, 0].mean():.0%}, MAE riser {1000 * a[:, 1].mean():.1f} mm, "
+                  f"going {1000 * a[:, 2].mean():.1f} mm, width {1000 * a[:, 3].mean():.1f} mm over {len(a)} stairs")
+    k = kinect_row()
+    if k is not None:
+        print("Kinect 0001_cloud.pcd (real RGB-D frame; published: 4 risers, 110/110/112/104 mm, goings 280/277/270/283 mm):")
+        print("  ", k)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

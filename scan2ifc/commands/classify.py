@@ -1,0 +1,34 @@
+"""``scan2ifc classify SCAN -o LABELLED.ply``: label every point of a scan."""
+
+from __future__ import annotations
+
+NAME = "classify"
+HELP = "label every point of a scan (wall, ceiling, floor, furniture, stair, column, railing)"
+
+
+def add_arguments(parser) -> None:
+    from ..io.options import add_read_arguments
+
+    parser.add_argument("scan", help="point cloud: PLY, LAS/LAZ, E57, PCD, XYZ/TXT/CSV/PTS")
+    parser.add_argument("-o", "--output", required=True, help="labelled cloud to write (integer 'label' field)")
+    parser.add_argument("--model", help="classifier model file (default: the shipped model)")
+    parser.add_argument("--proba", action="store_true", help="also write every class probability (proba_<class>)")
+    parser.add_argument("--voxel", type=float, dest="voxel_size", help="base voxel size in metres (default: the model's)")
+    parser.add_argument("--smooth", action="store_true", help="average class probabilities over 10 cm first")
+    add_read_arguments(parser)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from ..classify import classify_file
+    from ..classify.metrics import _name
+    from ..io.options import read_kwargs
+
+    result = classify_file(args.scan, args.output, model=args.model, proba=args.proba, voxel_size=args.voxel_size,
+                           smooth=args.smooth, read_options=read_kwargs(args))
+    if not args.quiet:
+        codes, counts = np.unique(result.labels, return_counts=True)
+        print(f"{args.output}: {len(result.labels)} points; " +
+              ", ".join(f"{_name(int(c))} {n}" for c, n in zip(codes, counts)))
+    return 0

@@ -1,0 +1,237 @@
+"""Geometric features: values on shapes with known answers, invariances, voxels, parameters."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from scan2ifc.errors import ParameterError
+from scan2ifc.features import (
+    ALL_FEATURES,
+    DEFAULT_FEATURES,
+    compute_features,
+    compute_voxel_features,
+    feature_names,
+    voxelize,
+)
+from scan2ifc.types import PointCloud
+
+RNG = np.random.default_rng(42)
+
+
+def _plane(n=20000, size=1.0, z=0.0, noise=0.0, rng=RNG):
+    xy = rng.random((n, 2)) * size
+    return np.c_[xy, np.full(n, z) + rng.normal(scale=noise, size=n) if noise else np.full(n, z)]
+
+
+def _interior(table, xyz, lo, hi):
+    """Rows of points whose neighbourhoods lie wholly inside the shape (no border effects)."""
+    m = np.all((xyz[:, :2] > lo) & (xyz[:, :2] < hi), axis=1)
+    return {n: table.column(n)[m] for n in table.names}
+
+
+def test_plane_features_match_theory():
+    xyz = _plane()
+    t = compute_features(PointCloud(xyz), radii=(0.1,), voxels_per_radius=None, features=ALL_FEATURES)
+    f = _interior(t, xyz, 0.15, 0.85)
+    s = "_r100mm"
+    # a uniform disc: lambda1 = lambda2, lambda3 = 0
+    assert np.median(f["planarity" + s]) > 0.9
+    assert np.median(f["linearity" + s]) < 0.1
+    assert np.max(f["sphericity" + s]) < 1e-4
+    assert np.max(f["surface_variation" + s]) < 1e-4
+    assert np.max(f["omnivariance" + s]) < 1e-3
+    assert np.max(f["verticality" + s]) < 1e-4
+    assert np.median(f["eigenentropy" + s]) == pytest.approx(math.log(2), abs=0.01)
+    assert np.all(f["anisotropy" + s] > 0.999)
+    # a flat floor: nothing below or above any point
+    assert np.all(f["floor_flag" + s] == 1) and np.all(f["ceiling_flag" + s] == 1)
+    # density: n / area points per m^2 -> per m^3 of the sphere: n * pi r^2 / area / (4/3 pi r^3)
+    expected = len(xyz) * math.pi * 0.1**2 / (4 / 3 * math.pi * 0.1**3)
+    assert np.median(f["density" + s]) == pytest.approx(expected, rel=0.05)
+
+
+def test_vertical_plane_is_vertical():
+    xyz = _plane()[:, [0, 2, 1]]  # the x-z plane
+    t = compute_features(PointCloud(xyz), radii=(0.1,), voxels_per_radius=None)
+    m = (xyz[:, 0] > 0.15) & (xyz[:, 0] < 0.85) & (xyz[:, 2] > 0.15) & (xyz[:, 2] < 0.85)
+    assert np.min(t.column("verticality_r100mm")[m]) > 0.999
+    assert np.max(np.abs(t.column("normal_z_r100mm")[m])) < 1e-3
+    # points in the middle of a wall have neighbours above and below: no flags
+    assert np.all(t.column("floor_flag_r100mm")[m] == 0)
+
+
+@pytest.mark.parametrize("direction, dz", [((1.0, 0.0, 0.0), 0.0), ((0.0, 0.0, 1.0), 1.0), ((0.6, 0.0, 0.8), 0.8)])
+def test_line_features(direction, dz):
+    s = np.linspace(0, 1, 2001)
+    xyz = np.outer(s, direction) + 5.0
+    t = compute_features(PointCloud(xyz), radii=(0.05,), voxels_per_radius=None)
+    m = (s > 0.1) & (s < 0.9)
+    assert np.min(t.column("linearity_r50mm")[m]) > 0.999
+    assert np.max(t.column("planarity_r50mm")[m]) < 1e-3
+    assert np.max(t.column("eigenentropy_r50mm")[m]) < 1e-3
+    assert np.median(t.column("direction_z_r50mm")[m]) == pytest.approx(dz, abs=1e-4)
+
+
+def test_isotropic_blob():
+    xyz = RNG.random((60000, 3))
+    t = compute_features(PointCloud(xyz), radii=(0.15,), voxels_per_radius=None)
+    m = np.all((xyz > 0.2) & (xyz < 0.8), axis=1)
+    # a uniform ball: three equal eigenvalues (up to sampling noise of ~800 points)
+    assert np.median(t.column("sphericity_r150mm")[m]) > 0.8
+    assert np.median(t.column("omnivariance_r150mm")[m]) == pytest.approx(1 / 3, abs=0.01)
+    assert np.median(t.column("eigenentropy_r150mm")[m]) == pytest.approx(math.log(3), abs=0.01)
+    assert np.median(t.column("linearity_r150mm")[m]) < 0.1
+
+
+def _reference_features(xyz, i, r):
+    """Independent truth: numpy covariance and eigh over a brute-force neighbourhood."""
+    d = np.linalg.norm(xyz - xyz[i], axis=1)
+    nb = xyz[d <= r]
+    cov = np.cov(nb.T, bias=True)
+    lam, vec = np.linalg.eigh(cov)
+    l3, l2, l1 = lam
+    e = lam[::-1] / lam.sum()
+    n = vec[:, 0]
+    return {
+        "linearity": (l1 - l2) / l1, "planarity": (l2 - l3) / l1, "sphericity": l3 / l1,
+        "omnivariance": np.prod(e) ** (1 / 3), "anisotropy": (l1 - l3) / l1,
+        "eigenentropy": -np.sum(e * np.log(e)), "surface_variation": e[2],
+        "verticality": 1 - abs(n[2]), "direction_z": abs(vec[2, 2]),
+        "density": len(nb) / (4 / 3 * math.pi * r**3),
+    }
+
+
+def test_kernel_matches_numpy_eigh_on_random_neighbourhoods():
+    # a bumpy surface: every neighbourhood has three distinct eigenvalues
+    xy = RNG.random((6000, 2))
+    z = 0.05 * np.sin(7 * xy[:, 0]) * np.cos(5 * xy[:, 1]) + RNG.normal(scale=0.01, size=len(xy))
+    xyz = np.c_[xy, z] + np.array([1e5, 2e5, 30.0])  # survey-sized coordinates
+    t = compute_features(PointCloud(xyz, offset=np.array([1e5, 2e5, 0.0])), radii=(0.08,), voxels_per_radius=None,
+                         features=ALL_FEATURES)
+    local = xyz - xyz.min(axis=0)
+    for i in RNG.choice(len(xyz), 25, replace=False):
+        ref = _reference_features(local, i, 0.08)
+        for name, v in ref.items():
+            assert t.column(name + "_r80mm")[i] == pytest.approx(v, rel=2e-3, abs=2e-4), name
+
+
+def _room(rng, n=60000, w=4.0, d=3.0, h=2.5):
+    """A closed box room: floor, ceiling and four walls, uniformly sampled, with labels."""
+    areas = np.array([w * d, w * d, w * h, w * h, d * h, d * h])
+    f = rng.choice(6, size=n, p=areas / areas.sum())
+    u, v = rng.random(n), rng.random(n)
+    xyz = np.zeros((n, 3))
+    spec = [
+        lambda u, v: np.c_[u * w, v * d, 0 * u], lambda u, v: np.c_[u * w, v * d, 0 * u + h],
+        lambda u, v: np.c_[u * w, 0 * u, v * h], lambda u, v: np.c_[u * w, 0 * u + d, v * h],
+        lambda u, v: np.c_[0 * u, u * d, v * h], lambda u, v: np.c_[0 * u + w, u * d, v * h],
+    ]
+    for k in range(6):
+        m = f == k
+        xyz[m] = spec[k](u[m], v[m])
+    labels = np.where(f == 0, 33, np.where(f == 1, 22, 11)).astype(np.uint8)
+    return xyz + rng.normal(scale=0.002, size=xyz.shape), labels
+
+
+@pytest.mark.parametrize("orient", ["column", "cloud"])
+def test_normals_point_away_from_the_barycenter_and_heights(orient):
+    xyz, lab = _room(np.random.default_rng(1))
+    t = compute_features(PointCloud(xyz), radii=(0.1,), orient=orient)
+    nz = t.column("normal_z_r100mm")
+    inner = (xyz[:, 0] > 0.3) & (xyz[:, 0] < 3.7) & (xyz[:, 1] > 0.3) & (xyz[:, 1] < 2.7)
+    # thesis sec. 3.2.1: floor normals point down (away from the barycenter), ceiling normals up
+    assert np.median(nz[(lab == 33) & inner]) < -0.99
+    assert np.median(nz[(lab == 22) & inner]) > 0.99
+    wall = (lab == 11) & (xyz[:, 2] > 0.5) & (xyz[:, 2] < 2.0)
+    hf, hc = t.column("height_above_floor"), t.column("height_below_ceiling")
+    assert np.abs(hf[wall] - xyz[wall, 2]).max() < 0.03
+    assert np.abs(hc[wall] - (2.5 - xyz[wall, 2])).max() < 0.03
+    assert np.abs(hf[lab == 33]).max() < 0.03
+    # a wall point's nearest horizontal surfaces in its column are the ceiling and the floor
+    ga, gb = t.column("gap_above"), t.column("gap_below")
+    assert np.median(np.abs(ga[wall] - (2.5 - xyz[wall, 2]))) < 0.03
+    assert np.median(np.abs(gb[wall] - xyz[wall, 2])) < 0.03
+    # a floor point sees the ceiling above and nothing below (the cap)
+    assert np.median(ga[(lab == 33) & inner]) == pytest.approx(2.5, abs=0.03)
+    assert np.median(gb[(lab == 33) & inner]) == pytest.approx(6.0)
+
+
+def test_invariant_to_offset_and_rotation_about_z():
+    xyz, lab = _room(np.random.default_rng(2), n=40000)
+    base = compute_features(PointCloud(xyz))
+    shifted = compute_features(PointCloud(xyz + [3.2e5, 5.1e6, 120.0], offset=np.array([3.2e5, 5.1e6, 0.0])))
+    # the grid moves with the scene: a shift changes (almost) nothing
+    assert np.mean(np.abs(base.values - shifted.values) < 1e-3) > 0.999
+    a = 0.7
+    R = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    rotated = compute_features(PointCloud(xyz @ R.T + [1e5, 1e5, 0]))
+    # a rotation re-voxelises the cloud: compare per class, feature by feature
+    for code in (11, 22, 33):
+        m = lab == code
+        for j, name in enumerate(base.names):
+            a_, b_ = np.median(base.values[m, j]), np.median(rotated.values[m, j])
+            assert abs(a_ - b_) / max(1.0, abs(a_)) < 0.05, (code, name, a_, b_)
+
+
+def test_full_resolution_eigen_features_exactly_rotation_invariant():
+    xyz = np.c_[RNG.random((8000, 2)), 0.02 * RNG.random(8000)]
+    a = 1.1
+    R = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    kw = dict(radii=(0.06,), voxels_per_radius=None,
+              features=("linearity", "planarity", "sphericity", "eigenentropy", "verticality", "density"))
+    t1 = compute_features(PointCloud(xyz), **kw)
+    t2 = compute_features(PointCloud(xyz @ R.T), **kw)
+    # identical neighbourhoods, except where float32 rounding moves a neighbour
+    # across the sphere's surface
+    close = np.isclose(t1.values, t2.values, rtol=1e-3, atol=1e-3)
+    assert close.mean() > 0.995
+
+
+def test_names_selection_and_knn():
+    xyz = _plane(5000)
+    t = compute_features(PointCloud(xyz), radii=(0.1, 0.2), features=("planarity", "verticality", "gap_below"))
+    assert t.names == ("planarity_r100mm", "verticality_r100mm", "planarity_r200mm", "verticality_r200mm", "gap_below")
+    assert t.names == feature_names((0.1, 0.2), ("planarity", "verticality", "gap_below"))
+    assert t.values.dtype == np.float32 and t.values.shape == (5000, 5)
+    assert "normal_x" in ALL_FEATURES and "normal_x" not in DEFAULT_FEATURES
+    kt = compute_features(PointCloud(xyz), radii=(0.1,), k=16, voxels_per_radius=None,
+                          features=("planarity", "linearity", "verticality"))
+    local = xyz - xyz.min(axis=0)
+    for i in RNG.choice(len(xyz), 10, replace=False):
+        nb = local[np.argsort(np.linalg.norm(local - local[i], axis=1))[:16]]
+        l3, l2, l1 = np.linalg.eigvalsh(np.cov(nb.T, bias=True))
+        assert kt.column("planarity_r100mm")[i] == pytest.approx((l2 - l3) / l1, abs=1e-3)
+        assert kt.column("linearity_r100mm")[i] == pytest.approx((l1 - l2) / l1, abs=1e-3)
+    assert np.max(kt.column("verticality_r100mm")) < 1e-4
+
+
+def test_voxelize_and_per_point_propagation():
+    xyz = RNG.random((3000, 3)) + 1e6
+    v = voxelize(xyz, 0.25)
+    assert v.inverse.shape == (3000,) and v.counts.sum() == 3000
+    # each centroid is the mean of its points (relative to the origin)
+    for i in RNG.choice(len(v.centroids), 10, replace=False):
+        pts = xyz[v.inverse == i] - v.origin
+        np.testing.assert_allclose(v.centroids[i], pts.mean(axis=0), atol=1e-5)
+        assert len(np.unique(np.floor(pts / 0.25), axis=0)) == 1
+    vf = compute_voxel_features(PointCloud(xyz), radii=(0.3,), voxel_size=0.1)
+    per = vf.per_point()
+    assert per.values.shape == (3000, len(vf.features.names))
+    np.testing.assert_array_equal(per.values, vf.features.values[vf.inverse])
+
+
+def test_parameters_are_validated():
+    cloud = PointCloud(_plane(100))
+    with pytest.raises(ParameterError, match=r"The 'radii' parameter of compute_features must be"):
+        compute_features(cloud, radii=(-0.1,))
+    with pytest.raises(ParameterError, match="'features'"):
+        compute_features(cloud, features=("colour",))
+    with pytest.raises(ParameterError, match="'orient'"):
+        compute_features(cloud, orient="up")
+    with pytest.raises(ParameterError, match="'k'"):
+        compute_features(cloud, k=1)
+    empty = compute_features(PointCloud(np.zeros((0, 3))))
+    assert empty.values.shape == (0, len(feature_names()))

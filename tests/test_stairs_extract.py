@@ -1,0 +1,162 @@
+"""Stair parameter extraction against the analytic scenes of test_stairs_scenes."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from test_stairs_scenes import make_scene
+
+from scan2ifc.constants import Label
+from scan2ifc.errors import ExtractionError
+from scan2ifc.stairs import classify_stair, extract_stair, extract_stairs
+from scan2ifc.types import PointCloud, stair_parameters_from_dict, to_dict
+
+
+def _check_flights(found, truth, riser_tol=0.001, going_tol=0.002, width_tol=0.006, pos_tol=0.006):
+    assert len(found.flights) == len(truth.flights)
+    for f, t in zip(found.flights, truth.flights):
+        assert f.risers == t.risers
+        assert f.treads == t.risers - 1 == len(f.goings)
+        assert len(f.riser_heights) == f.risers
+        assert np.mean(np.abs(np.subtract(f.riser_heights, t.riser_heights))) < riser_tol
+        assert np.mean(np.abs(np.subtract(f.goings, t.goings))) < going_tol
+        assert abs(f.width.value - t.width.value) < width_tol
+        cos = float(np.dot(f.direction, t.direction))
+        assert math.degrees(math.acos(min(1.0, cos))) < 0.5
+        assert np.linalg.norm(np.subtract(f.start, t.start)) < pos_tol
+        assert np.linalg.norm(np.subtract(f.end, t.end)) < pos_tol
+        # the flight convention: |end - start| in plan is the run, dz the rise
+        assert math.isclose(math.dist(f.start[:2], f.end[:2]), sum(f.goings), abs_tol=1e-6)
+        assert math.isclose(f.end[2] - f.start[2], sum(f.riser_heights), abs_tol=1e-6)
+        for m in (f.riser_height, f.going, f.width):
+            assert m.uncertainty > 0 and m.support > 0
+
+
+@pytest.mark.parametrize(
+    "stair_type, turn, rotation",
+    [
+        ("straight", "left", 27.0),
+        ("two_straight", "right", -110.0),
+        ("quarter_turn", "left", 63.0),
+        ("quarter_turn", "right", 200.0),
+        ("half_turn", "left", 0.0),
+        ("half_turn", "right", 145.0),
+        ("two_quarter_turn", "left", -35.0),
+        ("three_quarter_turn", "right", 81.0),
+    ],
+)
+def test_every_stair_type_is_measured_step_by_step(stair_type, turn, rotation):
+    cloud, truth = make_scene(stair_type, turn, risers=(7,), rotation_deg=rotation, seed=3)
+    found = extract_stairs(cloud)
+    assert len(found) == 1
+    s = found[0]
+    assert s.method == "planes"
+    assert s.stair_type == truth.stair_type
+    assert s.turn == truth.turn
+    _check_flights(s, truth)
+    assert abs(s.bottom_elevation.value - truth.bottom_elevation.value) < 0.002
+    assert abs(s.top_elevation.value - truth.top_elevation.value) < 0.002
+    assert len(s.landings) == len(truth.landings)
+    for a, b in zip(s.landings, truth.landings):
+        assert abs(a.elevation.value - b.elevation.value) < 0.002
+        assert (a.flight_below, a.flight_above) == (b.flight_below, b.flight_above)
+        # counter-clockwise outline close to the true rectangle
+        xy = np.array(a.outline)
+        area = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])
+        assert area > 0
+        for corner in b.outline:
+            assert np.min(np.linalg.norm(xy - corner, axis=1)) < 0.03
+    assert s.handrail_height is not None and abs(s.handrail_height.value - 0.9) < 0.03
+    # strict JSON round trip
+    again = stair_parameters_from_dict(json.loads(json.dumps(to_dict(s))))
+    assert again.flights[0].riser_heights == s.flights[0].riser_heights
+    assert again.landings == s.landings
+
+
+def test_occluded_treads_are_inferred_from_the_elevation_gap():
+    cloud, truth = make_scene("straight", risers=(10,), occlude=[(0, 3), (0, 4)], rotation_deg=-60, seed=4)
+    s = extract_stairs(cloud)[0]
+    _check_flights(s, truth)
+
+
+def test_nosings_do_not_move_the_risers():
+    cloud, truth = make_scene("quarter_turn", "right", risers=(6,), nosing=0.03, rotation_deg=15, seed=5)
+    s = extract_stairs(cloud)[0]
+    _check_flights(s, truth)
+
+
+def test_a_box_on_a_step_is_not_a_step():
+    cloud, truth = make_scene("straight", risers=(9,), clutter=True, rotation_deg=40, seed=6)
+    s = extract_stairs(cloud)[0]
+    _check_flights(s, truth)
+
+
+def test_stair_seen_only_from_above_has_no_riser_faces():
+    cloud, truth = make_scene("straight", risers=(8,), risers_visible=False, rotation_deg=12, seed=7)
+    s = extract_stairs(cloud)[0]
+    # tread edges instead of riser faces: a little less exact
+    _check_flights(s, truth, going_tol=0.01, pos_tol=0.02)
+
+
+def test_scene_without_stair_gives_an_empty_list():
+    rng = np.random.default_rng(0)
+    floor = np.column_stack([rng.uniform(0, 5, 20000), rng.uniform(0, 4, 20000), rng.normal(0, 0.002, 20000)])
+    wall = np.column_stack([rng.uniform(0, 5, 5000), np.full(5000, 4.0), rng.uniform(0, 2.5, 5000)])
+    xyz = np.vstack([floor, wall]) + [4e5, 6e5, 10.0]
+    labels = np.r_[np.full(20000, int(Label.FLOOR)), np.full(5000, int(Label.WALL))].astype(np.uint8)
+    cloud = PointCloud(xyz, {"label": labels}, offset=np.array([4e5, 6e5, 10.0]))
+    assert extract_stairs(cloud) == []
+    assert extract_stairs(cloud, method="thesis") == []
+
+
+def test_extract_stair_raises_when_the_points_hold_no_steps():
+    rng = np.random.default_rng(1)
+    xyz = np.column_stack([rng.uniform(0, 2, 5000), rng.uniform(0, 1, 5000), rng.normal(0, 0.002, 5000)])
+    cloud = PointCloud(xyz, {"label": np.full(5000, int(Label.STAIR), np.uint8)})
+    with pytest.raises(ExtractionError):
+        extract_stair(cloud, cloud.labels)
+
+
+def test_unlabelled_cloud_finds_the_tread_chain():
+    cloud, truth = make_scene("straight", risers=(8,), railing=False, rotation_deg=33, seed=8)
+    bare = PointCloud(cloud.xyz, {}, cloud.offset)
+    found = extract_stairs(bare, None)
+    assert len(found) == 1
+    f, t = found[0].flights[0], truth.flights[0]
+    assert f.risers == t.risers
+    assert np.max(np.abs(np.subtract(f.riser_heights, t.riser_heights))) < 0.003
+    assert np.max(np.abs(np.subtract(f.goings, t.goings))) < 0.005
+
+
+def test_thesis_baseline_runs_side_by_side():
+    cloud, truth = make_scene("straight", risers=(8,), rotation_deg=0.0, seed=9)
+    s = extract_stairs(cloud, method="thesis")[0]
+    assert s.method == "thesis"
+    assert s.stair_type == "STRAIGHT_RUN_STAIR"
+    f = s.flights[0]
+    # axis-aligned, dense: the min/max formulas land near the truth
+    assert abs(f.risers - 8) <= 1
+    assert abs(f.riser_height.value - 0.17) < 0.03
+    assert abs(np.dot(f.direction, truth.flights[0].direction) - 1.0) < 1e-9
+
+
+def test_classify_stair_types_from_flight_directions():
+    def fl(d, start=(0, 0, 0), end=(1, 0, 1)):
+        from scan2ifc.types import Flight, Measured
+
+        return Flight(2, 1, (0.17, 0.17), (0.28,), Measured(0.17), Measured(0.28), Measured(1.0), d, start, end)
+
+    e, n, w, s = (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)
+    assert classify_stair([fl(e)]) == ("STRAIGHT_RUN_STAIR", "none")
+    assert classify_stair([fl(e), fl(e)]) == ("TWO_STRAIGHT_RUN_STAIR", "none")
+    assert classify_stair([fl(e), fl(n)]) == ("QUARTER_TURN_STAIR", "left")
+    assert classify_stair([fl(e), fl(s)]) == ("QUARTER_TURN_STAIR", "right")
+    assert classify_stair([fl(e), fl(n), fl(w)]) == ("TWO_QUARTER_TURN_STAIR", "left")
+    assert classify_stair([fl(e), fl(s), fl(w), fl(n)]) == ("THREE_QUARTER_TURN_STAIR", "right")
+    # a half turn's sense comes from where the next flight lies
+    up = fl(e, (0, 0, 0), (2, 0, 1))
+    assert classify_stair([up, fl(w, (2, 1.2, 1), (0, 1.2, 2))]) == ("HALF_TURN_STAIR", "left")
+    assert classify_stair([up, fl(w, (2, -1.2, 1), (0, -1.2, 2))]) == ("HALF_TURN_STAIR", "right")
