@@ -21,12 +21,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ifc_scenes import EXPECTED, SHARED, stair_scene  # noqa: E402
 
 
+def stations_on_stair(v, t, lab, height=1.5):
+    """Where a surveyor sets up: at the foot, half-way up (on the landing if there is one) and at the
+    head of the stair, ``height`` above the walking surface there: stations around the model's
+    bounding box would stand behind the stairwell's walls."""
+    tri = v[t[lab == 55]]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    up = (area > 1e-9) & (n[:, 2] > 0.95 * area)
+    c = tri[up].mean(axis=1)
+    order = np.argsort(c[:, 2], kind="stable")
+    picks = [c[order[int(q * (len(order) - 1))]] for q in (0.0, 0.5, 1.0)]
+    return np.array([(p[0], p[1], p[2] + height) for p in picks], float)
+
+
 def scan_stair(exp, n_points, noise, seed):
-    from scan2ifc.synth import scan_mesh, stations_around
+    from scan2ifc.synth import scan_mesh
 
     v, t, lab, inst, box = stair_scene(exp)
-    stair_v = v[np.unique(t[lab != 33].ravel())]
-    stations = stations_around(stair_v, count=3, levels=(box[0, 2], box[1, 2]))
+    stations = stations_on_stair(v, t, lab)
     cloud = scan_mesh(v, t, lab, inst, stations, n_points=n_points, noise=noise, seed=seed)
     lo, hi = box[0] - [2.5, 2.5, 1.0], box[1] + [2.5, 2.5, 3.0]
     keep = np.all((cloud.xyz >= lo) & (cloud.xyz <= hi), axis=1)

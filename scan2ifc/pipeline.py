@@ -54,6 +54,9 @@ PIPELINE_DEFAULTS: dict[str, Any] = {
     "level": True,  # estimate the up direction and level the cloud before classifying
     "seed": 0,
     "model": "",  # classifier model file; empty = the shipped default
+    # when the classifier labels no staircase, search the geometry alone for stepped surfaces: a scan of
+    # only a stair (an RGB-D frame, a cropped cloud) has no walls or floors to learn the context from
+    "geometry_fallback": True,
 }
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
@@ -300,6 +303,9 @@ def run_pipeline(
 
     with timed("extract", timings):
         stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
+        if not stairs and pipe["geometry_fallback"]:
+            log.info("%s: the classifier found no staircase; searching the geometry alone", source)
+            stairs = tuple(_stage("extract")(cloud, None, **cfg["extract"]))
     if not stairs:
         raise NoStairFound(f"{source}: no staircase found in {len(cloud):,} points")
 

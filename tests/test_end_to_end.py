@@ -57,7 +57,9 @@ def test_no_stair_exit_3_and_no_file(tmp_path, capsys):
 
 def test_same_scan_same_ifc(tmp_path):
     scan = SAMPLES / "straight.laz"
-    a, b = tmp_path / "a.ifc", tmp_path / "b.ifc"
+    # same file name in two folders: the IFC header names the file it was written as
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    a, b = tmp_path / "a" / "stair.ifc", tmp_path / "b" / "stair.ifc"
     assert main([str(scan), "-o", str(a), "--quiet"]) == 0
     assert main([str(scan), "-o", str(b), "--quiet", "--seed", "0"]) == 0
     assert a.read_bytes() == b.read_bytes()

@@ -531,7 +531,7 @@ def _stair_type(el, schema: str) -> str:
 
 
 def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings: bool = True,
-                    headroom: bool = False) -> list[StairRecord]:
+                    headroom: bool = False, world: bool = True) -> list[StairRecord]:
     """Read every staircase of an IFC4 / IFC2X3 file.
 
     Parameters
@@ -548,6 +548,10 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
         coverings, roofs, members and other stairs above it. This tessellates
         those elements of the whole model once (0.3 to 2 s for the public
         samples), so it is off by default.
+    world : map the coordinates through the file's ``IfcMapConversion`` (if it has
+        one), so a georeferenced model comes back in the same projected
+        coordinates as the scan it was made from. False: the file's own
+        (engineering) coordinates.
 
     Returns
     -------
@@ -614,7 +618,55 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
             near = [t for i, t in undersides.items() if i not in mine and len(t)]
             overhead = np.concatenate(near) if near else np.zeros((0, 3, 3))
         records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails, overhead))
+    conv = _map_conversion(f, scale) if world else None
+    if conv is not None:
+        from dataclasses import replace
+
+        records = [replace(r, parameters=_to_world(r.parameters, *conv)) for r in records]
     return records
+
+
+def _map_conversion(f, scale: float):
+    """(offset (3,), cos, sin, map scale) of the file's IfcMapConversion, or None."""
+    try:
+        convs = f.by_type("IfcMapConversion")
+    except RuntimeError:  # IFC2X3 has no such entity
+        return None
+    if not convs:
+        return None
+    c = convs[0]
+    ax, ay = float(c.XAxisAbscissa or 1.0), float(c.XAxisOrdinate or 0.0)
+    norm = math.hypot(ax, ay) or 1.0
+    off = np.array([float(c.Eastings or 0.0), float(c.Northings or 0.0), float(c.OrthogonalHeight or 0.0)])
+    # the offset is in the map's units, which IFC4 takes as the project's length unit unless a CRS says otherwise
+    off = off * scale
+    k = float(c.Scale) if c.Scale is not None else 1.0
+    if not off.any() and ax / norm == 1.0 and k == 1.0:
+        return None
+    return off, ax / norm, ay / norm, k
+
+
+def _to_world(p: StairParameters, off, cos, sin, k) -> StairParameters:
+    from dataclasses import replace
+
+    def xy(x, y):
+        return (off[0] + k * (cos * x - sin * y), off[1] + k * (sin * x + cos * y))
+
+    def xyz(q):
+        return (*xy(q[0], q[1]), off[2] + q[2])
+
+    def direction(d):
+        return (cos * d[0] - sin * d[1], sin * d[0] + cos * d[1])
+
+    def shift(m: Measured) -> Measured:
+        return replace(m, value=m.value + off[2])
+
+    flights = tuple(replace(fl, start=xyz(fl.start), end=xyz(fl.end), direction=direction(fl.direction))
+                    for fl in p.flights)
+    landings = tuple(replace(l, elevation=shift(l.elevation), outline=tuple(xy(*q) for q in l.outline))
+                     for l in p.landings)
+    return replace(p, flights=flights, landings=landings, bottom_elevation=shift(p.bottom_elevation),
+                   top_elevation=shift(p.top_elevation))
 
 
 #: classes whose undersides can limit a stair's headroom

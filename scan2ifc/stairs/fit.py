@@ -94,6 +94,7 @@ def fit_template(
     templates: str = "",
     fixed: Mapping[str, float] | None = None,
     max_nfev: int = 200,
+    fallback: bool = True,
 ) -> StairModel:
     """The parametric stair design that best explains ``params``.
 
@@ -108,6 +109,10 @@ def fit_template(
     fixed : parameter values to hold instead of fitting (e.g. ``{"going": 0.3}``),
         also used for the non-fitted ones (nosing, waist, landing_thickness).
     max_nfev : most residual evaluations of the least-squares solver.
+    fallback : when no design has the measured flights (and none is forced),
+        return the measurement itself as a model (:func:`model_from_measurement`,
+        template ``"MEASURED"``) instead of raising: a surveyor still gets the
+        stair in the IFC, built flight by flight as measured.
 
     Returns
     -------
@@ -129,6 +134,10 @@ def fit_template(
         return _fit(params, tpl, fixed, max_nfev)
     pool = load_templates(templates or None)
     cands = candidate_templates(params, pool)
+    if not cands and fallback:
+        log.warning("%s: no template has %d flights with winders %s; writing the stair as measured",
+                    params.name or "stair", len(params.flights), [f.winder for f in params.flights])
+        return model_from_measurement(params)
     if not cands:
         raise ParameterError(
             f"The 'params' parameter of fit_template must describe a stair some template has: no design has "
@@ -143,6 +152,43 @@ def fit_template(
                 params.name or "stair", turns, len(cands))
     fits = [_fit(params, t, fixed, max_nfev) for t in cands]
     return min(fits, key=lambda m: m.residuals["cost"])
+
+
+def model_from_measurement(params: StairParameters) -> StairModel:
+    """A :class:`StairModel` made of the measured flights and landings as they are.
+
+    No design constrains it: each flight keeps its own measured riser height,
+    going, width, start and direction, each landing its measured outline and
+    elevation. Used for layouts no template describes (say six short flights
+    round an open well); ``template`` is ``"MEASURED"``.
+    """
+    from ..types import FlightModel, LandingModel
+
+    flights = tuple(
+        FlightModel(risers=f.risers, treads=f.treads, riser_height=float(f.riser_height.value),
+                    going=float(f.going.value), width=float(f.width.value), start=tuple(map(float, f.start)),
+                    direction=tuple(map(float, _unit(f.direction))), winder=bool(f.winder))
+        for f in params.flights
+    )
+    landings = tuple(
+        LandingModel(elevation=float(l.elevation.value), outline=tuple((float(x), float(y)) for x, y in l.outline),
+                     thickness=float(l.thickness) if l.thickness else 0.2, flight_below=l.flight_below,
+                     flight_above=l.flight_above)
+        for l in params.landings if len(l.outline) >= 3
+    )
+    levels = sorted({round(float(params.bottom_elevation.value), 6), round(float(params.top_elevation.value), 6)})
+    return StairModel(
+        template="MEASURED",
+        stair_type=params.stair_type,
+        turn=params.turn,
+        flights=flights,
+        landings=landings,
+        storey_elevations=tuple(levels),
+        handrail_height=None if params.handrail_height is None else float(params.handrail_height.value),
+        residuals={},
+        measured=params,
+        name=params.name,
+    )
 
 
 def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
