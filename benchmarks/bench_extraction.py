@@ -2,13 +2,18 @@
 
 Simulates TLS scans of every stair type (rotated, far from the origin, two-stair
 and stair-free scenes included) with :func:`scan2ifc.synth.simulate`, extracts
-the stairs from the ground-truth labels with both methods, and prints side by
-side: detection rate, stairs invented, stair type right, risers-count exact
-rate per flight, mean absolute error of riser height, going, width, landing
-elevation and storey elevations.
+the stairs with both methods, and prints side by side: detection rate, stairs
+invented, stair type right, risers-count exact rate per flight, mean absolute
+error of riser height, going, width, landing elevation and storey elevations.
 
-    python benchmarks/bench_extraction.py              # 33 scenes
+The labels the extraction starts from are the simulator's ground truth
+(``--labels truth``, the extraction alone), a trained classifier's
+(``--labels model --model PATH``: what the real pipeline feeds it, with stair
+points missed and others taken for stair), or both, one table each.
+
+    python benchmarks/bench_extraction.py              # 33 scenes, truth labels
     python benchmarks/bench_extraction.py --quick      # 14 scenes
+    python benchmarks/bench_extraction.py --labels both --model /work/models/quick.npz
     python benchmarks/bench_extraction.py --noise 0.005 --n-points 300000
 """
 
@@ -104,18 +109,95 @@ def score(stats, truth, meas):
         stats["handrail"].append(abs(truth.handrail_height.value - meas.handrail_height.value))
 
 
+def _describe(stairs) -> str:
+    return "; ".join(
+        f"{s.stair_type} " + "/".join(f"{fl.risers}r {fl.riser_height.value:.4f} {fl.going.value:.4f} {fl.width.value:.3f}" for fl in s.flights)
+        for s in stairs
+    )
+
+
+class Tally:
+    """The figures of one label source, for both methods."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.stats = {m: defaultdict(list) for m in METHODS}
+        self.counts = {m: defaultdict(int) for m in METHODS}
+        self.times = {m: 0.0 for m in METHODS}
+        self.label_time = 0.0
+
+    def run(self, name, cloud, labels, truths, verbose):
+        for m in METHODS:
+            t0 = time.perf_counter()
+            found = extract_stairs(cloud, labels, method=m)
+            self.times[m] += time.perf_counter() - t0
+            pairs, invented = match(truths, found)
+            c = self.counts[m]
+            c["truth"] += len(truths)
+            c["found"] += len(pairs)
+            c["invented"] += invented
+            if not truths:
+                c["negative_scenes"] += 1
+                c["negative_clean"] += int(len(found) == 0)
+            for t, f in pairs:
+                score(self.stats[m], t, f)
+            if verbose:
+                print(f"{self.source:<5} {name:<28} {m:<7} found {len(pairs)}/{len(truths)} invented {invented} | "
+                      f"{_describe(found)} | truth {_describe(truths)}", flush=True)
+
+    def table(self, header: str) -> None:
+        stats, counts, times = self.stats, self.counts, self.times
+
+        def mae(m, key, scale=1000.0):
+            v = stats[m][key]
+            return f"{scale * float(np.mean(v)):8.1f}" if v else "     n/a"
+
+        def rate(m, key):
+            v = stats[m][key]
+            return f"{100.0 * float(np.mean(v)):7.1f}%" if v else "     n/a"
+
+        def row(label, a, b, ratio=True):
+            try:
+                r = f"{float(b) / float(a):8.1f}x" if ratio and float(a) > 0 else ""
+            except ValueError:
+                r = ""
+            print(f"{label:<34}{a:>10}{b:>10}{r:>9}")
+
+        print()
+        print(header)
+        print(f"{'':34}{'planes':>10}{'thesis':>10}{'ratio':>9}")
+        det = {m: f"{100.0 * counts[m]['found'] / max(counts[m]['truth'], 1):.1f}%" for m in METHODS}
+        row("staircases found", det["planes"], det["thesis"], ratio=False)
+        row("stairs invented (all scenes)", str(counts["planes"]["invented"]), str(counts["thesis"]["invented"]), ratio=False)
+        neg = {m: f"{counts[m]['negative_clean']}/{counts[m]['negative_scenes']}" for m in METHODS}
+        row("negative scenes with no stair", neg["planes"], neg["thesis"], ratio=False)
+        row("stair type right", rate("planes", "type_ok").strip(), rate("thesis", "type_ok").strip(), ratio=False)
+        row("flight count right", rate("planes", "flights_ok").strip(), rate("thesis", "flights_ok").strip(), ratio=False)
+        row("risers count exact (per flight)", rate("planes", "risers_exact").strip(), rate("thesis", "risers_exact").strip(), ratio=False)
+        row("open risers flag right", rate("planes", "open_ok").strip(), rate("thesis", "open_ok").strip(), ratio=False)
+        for label, key in (("riser height MAE [mm]", "riser"), ("going MAE [mm]", "going"), ("width MAE [mm]", "width"),
+                           ("landing elevation MAE [mm]", "landing"), ("bottom storey MAE [mm]", "bottom"),
+                           ("top storey MAE [mm]", "top"), ("flight start MAE [mm]", "start"), ("handrail height MAE [mm]", "handrail")):
+            row(label, mae("planes", key).strip(), mae("thesis", key).strip())
+        row("direction MAE [deg]", mae("planes", "direction", 1.0).strip(), mae("thesis", "direction", 1.0).strip())
+        row("landings missed or extra", str(sum(stats["planes"]["landing_missing"])), str(sum(stats["thesis"]["landing_missing"])), ratio=False)
+        row("extraction time [s]", f"{times['planes']:.1f}", f"{times['thesis']:.1f}", ratio=False)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="14 scenes instead of 33")
     ap.add_argument("--n-points", type=int, default=500_000)
     ap.add_argument("--noise", type=float, default=0.003)
     ap.add_argument("--mode", default="tls", choices=("tls", "mobile", "rgbd"), help="virtual scanner (default tls)")
+    ap.add_argument("--labels", default="truth", choices=("truth", "model", "both"),
+                    help="extract from the simulator's labels, a classifier's, or both (default truth)")
+    ap.add_argument("--model", default=None, help="classifier model file for --labels model/both (default: the packaged model)")
     ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
     args = ap.parse_args(argv)
 
-    stats = {m: defaultdict(list) for m in METHODS}
-    counts = {m: defaultdict(int) for m in METHODS}
-    times = {m: 0.0 for m in METHODS}
+    sources = ("truth", "model") if args.labels == "both" else (args.labels,)
+    tallies = {src: Tally(src) for src in sources}
     todo = scenes(args.quick)
     t_sim = 0.0
     for name, kw in todo:
@@ -123,67 +205,25 @@ def main(argv=None) -> int:
         scan = simulate(n_points=args.n_points, noise=args.noise, mode=args.mode, **kw)
         t_sim += time.perf_counter() - t0
         truths = [stair_parameters_from_dict(d) for d in scan.truth["stairs"]]
-        labels = scan.cloud.attributes["label"]
-        for m in METHODS:
-            t0 = time.perf_counter()
-            found = extract_stairs(scan.cloud, labels, method=m)
-            times[m] += time.perf_counter() - t0
-            pairs, invented = match(truths, found)
-            counts[m]["truth"] += len(truths)
-            counts[m]["found"] += len(pairs)
-            counts[m]["invented"] += invented
-            if not truths:
-                counts[m]["negative_scenes"] += 1
-                counts[m]["negative_clean"] += int(len(found) == 0)
-            for t, f in pairs:
-                score(stats[m], t, f)
-            if args.verbose:
-                desc = "; ".join(
-                    f"{f.stair_type} " + "/".join(f"{fl.risers}r {fl.riser_height.value:.4f} {fl.going.value:.4f} {fl.width.value:.3f}" for fl in f.flights)
-                    for _, f in pairs
-                )
-                tdesc = "; ".join(
-                    f"{t.stair_type} " + "/".join(f"{fl.risers}r {fl.riser_height.value:.4f} {fl.going.value:.4f} {fl.width.value:.3f}" for fl in t.flights)
-                    for t in truths
-                )
-                print(f"{name:<28} {m:<7} found {len(pairs)}/{len(truths)} invented {invented} | {desc} | truth {tdesc}", flush=True)
+        for src in sources:
+            if src == "truth":
+                labels = scan.cloud.attributes["label"]
+            else:
+                from scan2ifc.classify import classify_cloud
 
-    def mae(m, key, scale=1000.0):
-        v = stats[m][key]
-        return f"{scale * float(np.mean(v)):8.1f}" if v else "     n/a"
+                t0 = time.perf_counter()
+                labels = classify_cloud(scan.cloud, args.model).labels
+                tallies[src].label_time += time.perf_counter() - t0
+            tallies[src].run(name, scan.cloud, labels, truths, args.verbose)
 
-    def rate(m, key):
-        v = stats[m][key]
-        return f"{100.0 * float(np.mean(v)):7.1f}%" if v else "     n/a"
-
-    print()
-    print(f"{len(todo)} scenes ({args.mode.upper()}, noise {args.noise * 1000:.1f} mm, {args.n_points} points), "
-          f"{counts['planes']['truth']} staircases, {counts['planes']['negative_scenes']} without a stair; simulation {t_sim:.0f} s")
-    print(f"{'':34}{'planes':>10}{'thesis':>10}{'ratio':>9}")
-
-    def row(label, a, b, ratio=True):
-        try:
-            r = f"{float(b) / float(a):8.1f}x" if ratio and float(a) > 0 else ""
-        except ValueError:
-            r = ""
-        print(f"{label:<34}{a:>10}{b:>10}{r:>9}")
-
-    det = {m: f"{100.0 * counts[m]['found'] / max(counts[m]['truth'], 1):.1f}%" for m in METHODS}
-    row("staircases found", det["planes"], det["thesis"], ratio=False)
-    row("stairs invented (all scenes)", str(counts["planes"]["invented"]), str(counts["thesis"]["invented"]), ratio=False)
-    neg = {m: f"{counts[m]['negative_clean']}/{counts[m]['negative_scenes']}" for m in METHODS}
-    row("negative scenes with no stair", neg["planes"], neg["thesis"], ratio=False)
-    row("stair type right", rate("planes", "type_ok").strip(), rate("thesis", "type_ok").strip(), ratio=False)
-    row("flight count right", rate("planes", "flights_ok").strip(), rate("thesis", "flights_ok").strip(), ratio=False)
-    row("risers count exact (per flight)", rate("planes", "risers_exact").strip(), rate("thesis", "risers_exact").strip(), ratio=False)
-    row("open risers flag right", rate("planes", "open_ok").strip(), rate("thesis", "open_ok").strip(), ratio=False)
-    for label, key in (("riser height MAE [mm]", "riser"), ("going MAE [mm]", "going"), ("width MAE [mm]", "width"),
-                       ("landing elevation MAE [mm]", "landing"), ("bottom storey MAE [mm]", "bottom"),
-                       ("top storey MAE [mm]", "top"), ("flight start MAE [mm]", "start"), ("handrail height MAE [mm]", "handrail")):
-        row(label, mae("planes", key).strip(), mae("thesis", key).strip())
-    row("direction MAE [deg]", mae("planes", "direction", 1.0).strip(), mae("thesis", "direction", 1.0).strip())
-    row("landings missed or extra", str(sum(stats["planes"]["landing_missing"])), str(sum(stats["thesis"]["landing_missing"])), ratio=False)
-    row("extraction time [s]", f"{times['planes']:.1f}", f"{times['thesis']:.1f}", ratio=False)
+    any_tally = next(iter(tallies.values()))
+    scene_line = (f"{len(todo)} scenes ({args.mode.upper()}, noise {args.noise * 1000:.1f} mm, {args.n_points} points), "
+                  f"{any_tally.counts['planes']['truth']} staircases, {any_tally.counts['planes']['negative_scenes']} without a stair; "
+                  f"simulation {t_sim:.0f} s")
+    for src, tally in tallies.items():
+        what = ("ground-truth labels" if src == "truth"
+                else f"classifier labels ({args.model or 'packaged model'}, {tally.label_time:.0f} s)")
+        tally.table(f"{scene_line}\nlabels: {what}")
     return 0
 
 

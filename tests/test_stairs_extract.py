@@ -137,9 +137,11 @@ def test_thesis_baseline_runs_side_by_side():
     assert s.method == "thesis"
     assert s.stair_type == "STRAIGHT_RUN_STAIR"
     f = s.flights[0]
-    # axis-aligned, dense: the min/max formulas land near the truth
-    assert abs(f.risers - 8) <= 1
-    assert abs(f.riser_height.value - 0.17) < 0.03
+    # axis-aligned, dense, one flight: the thesis's formulas hold here
+    assert f.risers == 8
+    assert abs(f.riser_height.value - truth.flights[0].riser_height.value) < 0.002
+    assert abs(f.going.value - truth.flights[0].going.value) < 0.005
+    assert abs(f.width.value - truth.flights[0].width.value) < 0.02
     assert abs(np.dot(f.direction, truth.flights[0].direction) - 1.0) < 1e-9
 
 
@@ -160,3 +162,64 @@ def test_classify_stair_types_from_flight_directions():
     up = fl(e, (0, 0, 0), (2, 0, 1))
     assert classify_stair([up, fl(w, (2, 1.2, 1), (0, 1.2, 2))]) == ("HALF_TURN_STAIR", "left")
     assert classify_stair([up, fl(w, (2, -1.2, 1), (0, -1.2, 2))]) == ("HALF_TURN_STAIR", "right")
+
+
+def _with_blob(cloud, blob_xyz, label=Label.STAIR):
+    """The cloud plus points that a classifier took for ``label``."""
+    labels = np.r_[cloud.labels, np.full(len(blob_xyz), int(label), np.uint8)]
+    return PointCloud(np.vstack([cloud.xyz, blob_xyz]), {"label": labels}, cloud.offset)
+
+
+def _box_tops(rng, corner, size, levels, step, density=4000.0):
+    """Horizontal tops (boxes of growing height side by side) at ``levels`` above
+    ``corner``, each ``step`` metres further along x."""
+    out = []
+    for k, z in enumerate(levels):
+        n = int(size[0] * size[1] * density)
+        out.append(np.column_stack([corner[0] + k * step + rng.uniform(0, size[0], n), corner[1] + rng.uniform(0, size[1], n),
+                                    corner[2] + z + rng.normal(0, 0.002, n)]))
+    return np.vstack(out)
+
+
+def test_boxes_taken_for_stair_are_not_a_staircase():
+    # a classifier's typical mistake: boxes stacked beside the flight come out
+    # as stair points; their tops rise like steps, but too few and too tall
+    cloud, truth = make_scene("straight", risers=(9,), rotation_deg=20, seed=11)
+    rng = np.random.default_rng(11)
+    corner = np.array(truth.flights[0].start) + [-3.0, 2.5, 0.0]
+    noisy = _with_blob(cloud, _box_tops(rng, corner, (0.4, 0.8), (0.38, 0.76), step=0.4))
+    found = extract_stairs(noisy)
+    assert len(found) == 1
+    _check_flights(found[0], truth)
+
+
+def test_two_steps_are_no_staircase_unless_asked():
+    cloud, truth = make_scene("straight", risers=(2,), rotation_deg=5, seed=12)
+    assert extract_stairs(cloud) == []
+    found = extract_stairs(cloud, min_risers=2)
+    assert len(found) == 1 and found[0].flights[0].risers == 2
+
+
+def test_stair_points_the_classifier_missed():
+    # a tenth of the stair points scattered, and half a tread in one piece, labelled wall
+    cloud, truth = make_scene("quarter_turn", "left", risers=(7,), rotation_deg=-25, seed=13)
+    rng = np.random.default_rng(13)
+    labels = cloud.labels.copy()
+    stair = np.flatnonzero(labels == int(Label.STAIR))
+    labels[rng.choice(stair, len(stair) // 10, replace=False)] = int(Label.WALL)
+    f = truth.flights[0]
+    d = np.array(f.direction)
+    s = (cloud.xyz[:, :2] - f.start[:2]) @ d
+    t = (cloud.xyz[:, :2] - f.start[:2]) @ np.array([-d[1], d[0]])
+    on_tread_3 = (s > 2 * 0.28) & (s < 3 * 0.28) & (t > 0) & (np.abs(cloud.xyz[:, 2] - f.start[2] - 3 * 0.17) < 0.01)
+    labels[on_tread_3] = int(Label.WALL)
+    found = extract_stairs(cloud.with_attributes(label=labels))
+    assert len(found) == 1
+    _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004, width_tol=0.01, pos_tol=0.01)
+
+
+def test_sparse_scan_is_still_measured_step_by_step():
+    cloud, truth = make_scene("half_turn", "right", risers=(8,), density=400.0, noise=0.003, rotation_deg=70, seed=14)
+    found = extract_stairs(cloud)
+    assert len(found) == 1
+    _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.005, width_tol=0.01, pos_tol=0.015)

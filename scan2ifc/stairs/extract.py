@@ -96,6 +96,8 @@ def extract_stair(
     max_overlap: float = 0.35,
     floor_buffer: float = 0.8,
     riser_min_points: int = 12,
+    min_risers: int = 3,
+    min_mean_riser: float = 0.09,
     thesis_cell: float = 0.05,
     thesis_group_gap: float = 0.05,
     name: str = "",
@@ -130,6 +132,11 @@ def extract_stair(
     max_overlap : a patch may stand over at most this fraction of the one below.
     floor_buffer : Floor points within this plan distance of the stair are its storey context.
     riser_min_points : a riser face needs this many points to place the riser; fewer falls back to tread edges.
+    min_risers : a staircase has at least this many risers in all (a stair is three
+        steps or more in building practice; one or two are a threshold or a podium,
+        and a chain that short is as often a misclassified shelf or box).
+    min_mean_riser : a flight whose mean riser is lower is no stair (building practice
+        builds risers of 0.10 m and up; the margin is for measurement error).
     thesis_cell, thesis_group_gap : grid cell and z-group gap of ``method="thesis"``.
     name : stored in the result.
 
@@ -151,6 +158,7 @@ def extract_stair(
         max_riser=max_riser, max_going=max_going, max_missing=max_missing,
         landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
         max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
+        min_risers=min_risers, min_mean_riser=min_mean_riser,
     )
     if labels is None:
         labels = cloud.labels
@@ -206,6 +214,8 @@ def extract_stairs(
     max_overlap: float = 0.35,
     floor_buffer: float = 0.8,
     riser_min_points: int = 12,
+    min_risers: int = 3,
+    min_mean_riser: float = 0.09,
     thesis_cell: float = 0.05,
     thesis_group_gap: float = 0.05,
 ) -> list[StairParameters]:
@@ -236,6 +246,7 @@ def extract_stairs(
         max_riser=max_riser, max_going=max_going, max_missing=max_missing,
         landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
         max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
+        min_risers=min_risers, min_mean_riser=min_mean_riser,
     )
     if labels is None:
         if level:
@@ -359,14 +370,17 @@ class _Context:
     def _drop_undersides(self, patches: list[Patch]) -> list[Patch]:
         """Remove the downward faces the scanner saw from below (landing soffits,
         nosing bars, tread plates): a horizontal patch with another patch a few
-        centimetres above it over most of its plan is the bottom of a slab."""
+        centimetres above it over most of its plan is the bottom of a slab. The
+        patch above may be a floor: the ceiling under the storey slab the flight
+        arrives at, which a classifier may take for stair, is no step (nobody
+        walks with a floor 35 cm over their head)."""
         out = []
         self.undersides: list[Patch] = []  # kept to tell open risers (tread plates) apart
         for p in patches:
             under = False
             if not p.floor:
                 for q in patches:
-                    if q is p or q.floor:
+                    if q is p:
                         continue
                     dz = q.elevation - p.elevation
                     if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
@@ -628,7 +642,12 @@ class _Context:
             # least half its steps, regular plausible risers
             if stair is not None and self.strict and min(self.last_observed) < 0.5:
                 stair = None
-            if stair is not None and (not self.strict or _plausible(stair, self.s)):
+            # a staircase is a regular sequence of building-sized steps, whatever the
+            # labels said: what misclassified clutter chains into is not one
+            if stair is not None and not _plausible(stair, self.s):
+                log.info("chain of %d patches is no plausible stair: %s", len(path), _describe(stair))
+                stair = None
+            if stair is not None:
                 out.append(stair)
                 self.chain_indices.append(self._chain_points(path))
                 self.paths.append(path)
@@ -1262,9 +1281,17 @@ def _bbox_gap(a: np.ndarray, b: np.ndarray) -> float:
     return math.hypot(dx, dy)
 
 
+def _describe(stair: StairParameters) -> str:
+    return ", ".join(f"{f.risers} risers of {f.riser_height.value:.3f} m" for f in stair.flights)
+
+
 def _plausible(stair: StairParameters, s) -> bool:
+    """Whether measured flights make a staircase: enough risers, each flight's
+    risers regular and of building size, goings and width of building size."""
+    if sum(f.risers for f in stair.flights) < s["min_risers"]:
+        return False
     for f in stair.flights:
-        if not (s["min_riser"] <= f.riser_height.value <= s["max_riser"]):
+        if not (max(s["min_riser"], s["min_mean_riser"]) <= f.riser_height.value <= s["max_riser"]):
             return False
         if f.riser_height.residual > 0.03:
             return False

@@ -1,11 +1,12 @@
 """The thesis's own parameter extraction (section 3.3.1, Table 3), kept as the
 ``method="thesis"`` baseline so that the benchmark can show both side by side.
 
-1. a plan grid of ``cell`` metres; every cell takes the highest z of its points
-   ("shifting the staircase upwards": only the top surfaces remain);
-2. the cell elevations are grouped at the peaks of their histogram (the most
-   frequent z values, at least ``group_gap`` apart); groups much bigger than the
-   typical one are the landings;
+1. a plan grid of ``cell`` metres; every point takes the highest z of its cell
+   ("shifting the staircase upwards": only the top surfaces remain), keeping
+   its own plan position;
+2. the step levels are the most frequent elevations: the peaks of the
+   histogram of the cells' elevations, at least ``group_gap`` apart; the
+   landings are the levels that hold a patch much bigger than a tread;
 3. the stair is cut at the landings into parts a, b, c...; per part, with its
    run along the plan axis (x or y) its elevations rise along:
 
@@ -18,11 +19,26 @@
    going       length / steps
    ==========  ================================================
 
-Deviations from the thesis, all in its favour: railings are removed by their
-label instead of by inspecting DBSCAN clusters by hand, the run axis of a part
-is chosen automatically (the thesis fixed it per dataset), and the step groups
-are histogram peaks rather than the thesis's 0.1625 m band (which merges risers
-lower than that, and which the scattered riser-top cells of a TLS scan bridge).
+What the thesis left to inspection by eye is automated here, each in the way
+closest to its text: railings are removed by their label instead of by
+picking DBSCAN clusters by hand; the run axis of a part is the plan axis its
+elevations rise along (the thesis fixed it per dataset); a level counts as a
+step when it holds a planar surface (at least ``min_share`` of the cells a
+well-seen level holds: a few cells topped by a riser face or a stringer are
+not a step; the thesis's groups are "planar surfaces", its Figure 12); a
+level is a landing when its cells spread at least ``landing_depth`` across
+their narrower principal direction (the thesis read the landings off its
+histogram as the highest peaks, which on a scan with uneven cover are just
+as often the best-seen treads). The histogram counts cells, not points, so
+that the scanner's uneven density does not pick the levels. The thesis's
+0.1625 m band for the step groups is not used: it merges risers lower than
+that, and nothing in the text says how it was anchored.
+
+Convention: the thesis counts the step groups of a part; a part that ends on
+a landing has as many risers as groups (the landing is the top one's
+arrival), the last part one more: it arrives on the floor above, which is not
+among the stair points. Its riser height and going are the thesis's formulas
+unchanged.
 """
 
 from __future__ import annotations
@@ -55,8 +71,9 @@ def extract_stair_thesis(
     *,
     cell: float = 0.05,
     group_gap: float = 0.05,
-    landing_ratio: float = 2.0,
     min_group_cells: int = 3,
+    min_share: float = 0.25,
+    landing_depth: float = 0.6,
     name: str = "",
 ) -> StairParameters:
     """Measure a staircase the thesis's way (axis-aligned, min/max formulas).
@@ -66,8 +83,11 @@ def extract_stair_thesis(
     cloud, labels, index : as :func:`scan2ifc.stairs.extract_stair`.
     cell : grid cell of the max-z grid (metres).
     group_gap : smallest distance between two step levels (metres).
-    landing_ratio : a group with this many times the median group's cells is a landing.
     min_group_cells : smaller groups are noise.
+    min_share : a step level holds at least this share of the cells of a well-seen
+        level (the 75th percentile of the levels' cell counts).
+    landing_depth : a level whose cells spread this far (metres) across their
+        narrower principal direction is a landing, not a tread.
     """
     index = np.asarray(index)
     src = cloud.source or "cloud"
@@ -77,7 +97,10 @@ def extract_stair_thesis(
         raise ExtractionError(f"{src}: too few stair points for the thesis method")
     origin = cloud.offset + np.round(np.median(cloud.xyz[index] - cloud.offset, axis=0))
     local = cloud.xyz[index] - origin
-    xy, zc, _ = _grid_max_z(local[:, :2], local[:, 2], cell)
+    pxy = local[:, :2]
+    keys = cell_keys(pxy, cell)
+    _, cell_of = np.unique(keys, return_inverse=True)
+    xy, zc, _ = _grid_max_z(pxy, local[:, 2], cell)  # one row per cell, in the order of np.unique(keys)
     # step levels: the peaks of the histogram of cell elevations (the most
     # frequent z values); each cell joins the nearest peak within half the gap
     from scipy.ndimage import gaussian_filter1d
@@ -96,11 +119,24 @@ def extract_stair_thesis(
             g = np.flatnonzero(close & (nearest == k))
             if len(g) >= min_group_cells:
                 groups.append(g)
+    if groups:
+        big = float(np.quantile([len(g) for g in groups], 0.75))
+        groups = [g for g in groups if len(g) >= min_share * big]
     if len(groups) < 2:
         raise ExtractionError(f"{src}: fewer than two step levels in the max-z grid")
-    sizes = np.array([len(g) for g in groups])
+    # the points of each group's cells, at the cell's max z (their own plan position)
+    members = [np.flatnonzero(np.isin(cell_of, g)) for g in groups]
     gz = np.array([float(zc[g].mean()) for g in groups])
-    landing_groups = [i for i in range(len(groups) - 1) if sizes[i] >= landing_ratio * np.median(sizes)]
+
+    def narrow_spread(m):
+        # across the narrower principal direction, the 5-95 % range scaled to the
+        # whole: a few stray cells at the same level must not make a tread a landing
+        p = pxy[m] - pxy[m].mean(axis=0)
+        _, v = np.linalg.eigh(p.T @ p)
+        lo_, hi_ = np.quantile(p @ v[:, 0], [0.05, 0.95])
+        return float(hi_ - lo_) / 0.9
+
+    landing_groups = [i for i in range(len(groups) - 1) if narrow_spread(members[i]) >= landing_depth]
     # parts: a = up to and including landing 1, b = up to landing 2, ..., last = above the last landing
     cuts = landing_groups + [len(groups) - 1]
     parts, lo = [], 0
@@ -108,57 +144,69 @@ def extract_stair_thesis(
         if c >= lo:
             parts.append(list(range(lo, c + 1)))
         lo = c + 1
-    flights, frames = [], []
+    # a part needs two levels for its height formula: a lone level (two landings
+    # in a row, a landing at the top) belongs to the part below
+    merged = []
+    for part in parts:
+        if merged and len(part) < 2:
+            merged[-1] = merged[-1] + part
+        else:
+            merged.append(part)
+    parts = merged
+    flights = []
     for pi, part in enumerate(parts):
         ends_on_landing = pi < len(parts) - 1
-        cells = np.concatenate([groups[i] for i in part])
+        pts = np.concatenate([members[i] for i in part])
         steps = [i for i in part if not (ends_on_landing and i == part[-1])]
-        tcells = np.concatenate([groups[i] for i in steps]) if steps else cells
+        tpts = np.concatenate([members[i] for i in steps]) if steps else pts
+        zp = np.concatenate([np.full(len(members[i]), gz[i]) for i in steps]) if steps else np.full(len(pts), gz[part[0]])
         # run axis: the plan axis the step elevations rise along
-        cx = np.corrcoef(xy[tcells, 0], zc[tcells])[0, 1] if len(tcells) > 2 else 0.0
-        cy = np.corrcoef(xy[tcells, 1], zc[tcells])[0, 1] if len(tcells) > 2 else 0.0
+        cx = np.corrcoef(pxy[tpts, 0], zp)[0, 1] if len(steps) > 1 else 0.0
+        cy = np.corrcoef(pxy[tpts, 1], zp)[0, 1] if len(steps) > 1 else 0.0
         cx, cy = np.nan_to_num(cx), np.nan_to_num(cy)
         axis = 0 if abs(cx) >= abs(cy) else 1
         sign = 1.0 if (cx if axis == 0 else cy) >= 0 else -1.0
         lat = 1 - axis
-        width = float(xy[cells, lat].max() - xy[cells, lat].min())
-        length = float(xy[cells, axis].max() - xy[cells, axis].min())
+        width = float(pxy[pts, lat].max() - pxy[pts, lat].min())
+        length = float(pxy[pts, axis].max() - pxy[pts, axis].min())
         if ends_on_landing:
             length -= width
         n = len(part)
-        zmin, zmax = float(zc[cells].min()), float(zc[cells].max())
+        zmin, zmax = float(gz[part].min()), float(gz[part].max())
         # Height = max - min + tread height with tread height = Height / steps
         height = (zmax - zmin) * n / (n - 1) if n > 1 else zmax - zmin
         riser = height / n
         going = length / n
+        # our convention counts the riser onto the floor above (see the module docstring)
+        risers = n if ends_on_landing else n + 1
         direction = np.zeros(2)
         direction[axis] = sign
         start = np.zeros(2)
-        start[axis] = xy[tcells, axis].min() if sign > 0 else xy[tcells, axis].max()
-        start[lat] = 0.5 * (xy[cells, lat].max() + xy[cells, lat].min())
+        start[axis] = pxy[tpts, axis].min() if sign > 0 else pxy[tpts, axis].max()
+        start[lat] = 0.5 * (pxy[pts, lat].max() + pxy[pts, lat].min())
         z0 = zmin - riser
-        end = start + direction * going * (n - 1)
+        end = start + direction * going * (risers - 1)
         o = origin
         unc = cell / math.sqrt(12)
         flights.append(
             Flight(
-                risers=n,
-                treads=n - 1,
-                riser_heights=tuple([riser] * n),
-                goings=tuple([going] * (n - 1)),
+                risers=risers,
+                treads=risers - 1,
+                riser_heights=tuple([riser] * risers),
+                goings=tuple([going] * (risers - 1)),
                 riser_height=Measured(riser, unc / n, n, 0.0),
-                going=Measured(going, unc / max(n, 1), max(n - 1, 0), 0.0),
-                width=Measured(width, unc, len(cells), 0.0),
+                going=Measured(going, unc / max(n, 1), max(risers - 1, 0), 0.0),
+                width=Measured(width, unc, len(pts), 0.0),
                 direction=(float(direction[0]), float(direction[1])),
                 start=(float(start[0] + o[0]), float(start[1] + o[1]), float(z0 + o[2])),
-                end=(float(end[0] + o[0]), float(end[1] + o[1]), float(z0 + height + o[2])),
+                end=(float(end[0] + o[0]), float(end[1] + o[1]), float(z0 + riser * risers + o[2])),
             )
         )
     landings = []
     for k, gi in enumerate(landing_groups[: len(flights) - 1]):
         g = groups[gi]
-        x0, y0 = xy[g].min(axis=0)
-        x1, y1 = xy[g].max(axis=0)
+        x0, y0 = pxy[members[gi]].min(axis=0)
+        x1, y1 = pxy[members[gi]].max(axis=0)
         o = origin
         landings.append(
             Landing(
