@@ -46,6 +46,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "fit": ("scan2ifc.stairs.fit", "fit_template"),
     "check": ("scan2ifc.rules", "check_rules"),
     "ifc": ("scan2ifc.ifc", "write_ifc"),
+    "tile": ("scan2ifc.tiling", "classify_tiled"),
 }
 
 #: settings of the pipeline itself (not of one stage)
@@ -57,6 +58,9 @@ PIPELINE_DEFAULTS: dict[str, Any] = {
     # when the classifier labels no staircase, search the geometry alone for stepped surfaces: a scan of
     # only a stair (an RGB-D frame, a cropped cloud) has no walls or floors to learn the context from
     "geometry_fallback": True,
+    # a scan file with more points than this is read, levelled and classified tile by tile (see
+    # docs/tiling.md and the [tile] section); 0 never tiles. 30 M keeps an untiled run under ~6 GB.
+    "tile_above": 30_000_000,
 }
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
@@ -70,6 +74,7 @@ _RESERVED = {
     "fit": {"params", "template"},
     "check": {"stair"},
     "ifc": {"models", "path", "checks", "guid_seed"},
+    "tile": {"scan", "model", "units", "level", "level_options", "classify_options", "read_options"},
 }
 
 
@@ -280,34 +285,31 @@ def run_pipeline(
     timings: dict[str, float] = {}
     from .progress import timed
 
-    with timed("read", timings):
-        if isinstance(scan, PointCloud):
-            cloud = scan
-        else:
-            cloud = _stage("read")(scan, **{**cfg["read"], **dict(read_options or {})})
-    source = cloud.source or str(scan)
-    with timed("units", timings):
-        cloud, scale = convert_units(cloud, pipe["units"])
-
-    rotation = None
-    if pipe["level"]:
-        with timed("level", timings):
-            cloud, rotation = _stage("level")(cloud, **cfg["level"])
-
-    with timed("classify", timings):
+    tiled = None
+    if not isinstance(scan, PointCloud) and pipe["tile_above"] and _declared_points(scan, read_options) > pipe["tile_above"]:
         from .classify import load_default_model, load_model
+        from .tiling import classify_tiled
 
         clf = load_model(pipe["model"]) if pipe["model"] else load_default_model()
-        classification = _stage("classify")(cloud, clf, **cfg["classify"])
-    labels = classification.labels
+        tiled = classify_tiled(scan, clf, units=pipe["units"], level=pipe["level"], level_options=cfg["level"],
+                               classify_options={k: v for k, v in cfg["classify"].items() if k != "proba"},
+                               read_options={**cfg["read"], **dict(read_options or {})}, **cfg["tile"])
+        timings.update(tiled.timings)
+        cloud, labels, rotation = tiled.cloud, tiled.labels, tiled.rotation
+        source = str(scan)
+        log.info("%s: %d points in %d tiles; %d kept around the stairwells", source, tiled.point_count,
+                 tiled.tiles, len(cloud))
+    else:
+        cloud, labels, rotation, source = _read_level_classify(scan, cfg, pipe, read_options, timings)
 
     with timed("extract", timings):
         stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
-        if not stairs and pipe["geometry_fallback"]:
+        if not stairs and pipe["geometry_fallback"] and tiled is None:
             log.info("%s: the classifier found no staircase; searching the geometry alone", source)
             stairs = tuple(_stage("extract")(cloud, None, **cfg["extract"]))
+    point_count = tiled.point_count if tiled is not None else len(cloud)
     if not stairs:
-        raise NoStairFound(f"{source}: no staircase found in {len(cloud):,} points")
+        raise NoStairFound(f"{source}: no staircase found in {point_count:,} points")
 
     fit = _stage("fit")
     with timed("fit", timings):
@@ -343,7 +345,7 @@ def run_pipeline(
             outputs["dyn"] = str(dyn)
     result = PipelineResult(
         source=source,
-        point_count=len(cloud),
+        point_count=point_count,
         stairs=stairs,
         models=models,
         checks=checks,
@@ -360,6 +362,47 @@ def run_pipeline(
         timings["report"] = time.perf_counter() - t0
         outputs["report"] = str(report)
     return result
+
+
+def _declared_points(scan, read_options) -> int:
+    """Points the scan file's header declares (0 when it does not say, or cannot be streamed)."""
+    from .io import stream
+
+    try:
+        st = stream(scan, **{k: v for k, v in dict(read_options or {}).items() if k != "max_memory_bytes"})
+    except Exception:  # the read below reports a bad file with its own message
+        return 0
+    try:
+        return int(st.point_count or 0)
+    finally:
+        close = getattr(st.chunks, "close", None)
+        if close is not None:
+            close()
+
+
+def _read_level_classify(scan, cfg, pipe, read_options, timings):
+    from .progress import timed
+
+    with timed("read", timings):
+        if isinstance(scan, PointCloud):
+            cloud = scan
+        else:
+            cloud = _stage("read")(scan, **{**cfg["read"], **dict(read_options or {})})
+    source = cloud.source or str(scan)
+    with timed("units", timings):
+        cloud, scale = convert_units(cloud, pipe["units"])
+
+    rotation = None
+    if pipe["level"]:
+        with timed("level", timings):
+            cloud, rotation = _stage("level")(cloud, **cfg["level"])
+
+    with timed("classify", timings):
+        from .classify import load_default_model, load_model
+
+        clf = load_model(pipe["model"]) if pipe["model"] else load_default_model()
+        classification = _stage("classify")(cloud, clf, **cfg["classify"])
+    return cloud, classification.labels, rotation, source
 
 
 def _warn_implausible(stairs, source):

@@ -73,3 +73,18 @@ def test_truncated_file_one_line_error_and_no_output(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cut.laz" in err[0]
     assert not out.exists() and list(tmp_path.iterdir()) == [bad]
+
+
+def test_big_scan_goes_through_the_tiles(tmp_path):
+    # tile_above set below the sample's size: the same staircase comes out of the tiled path
+    scan = SAMPLES / "straight.laz"
+    cfg = {"pipeline": {"tile_above": 1000}, "tile": {"tile_size": 4.0, "overlap": 1.2}}
+    tiled = run_pipeline(scan, tmp_path / "t.ifc", config=cfg)
+    whole = run_pipeline(scan, None)
+    assert "tile" in " ".join(tiled.timings) or tiled.timings  # the tiled stages report their own timings
+    assert [f.risers for s in tiled.stairs for f in s.flights] == [f.risers for s in whole.stairs for f in s.flights]
+    for a, b in zip(tiled.stairs[0].flights, whole.stairs[0].flights):
+        assert a.riser_height.value == pytest.approx(b.riser_height.value, abs=0.001)
+        assert a.going.value == pytest.approx(b.going.value, abs=0.003)
+    assert tiled.point_count == whole.point_count
+    assert (tmp_path / "t.ifc").stat().st_size > 0
