@@ -27,6 +27,7 @@ ap.add_argument("--scenes", type=int, default=8)
 ap.add_argument("--points", type=int, default=300_000)
 ap.add_argument("--threads", type=int, default=1)
 ap.add_argument("--model", help="model file (default: the shipped one)")
+ap.add_argument("--e2e-points", type=int, default=2_000_000, help="points of the end-to-end timing scene")
 ap.add_argument("--big", type=int, default=0, help="also classify one scan of this many points")
 args = ap.parse_args()
 for var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS"):
@@ -39,6 +40,7 @@ from scan2ifc.classify import classify_cloud, evaluate, format_report, load_defa
 from scan2ifc.classify.apply import model_feature_config  # noqa: E402
 from scan2ifc.features import compute_voxel_features  # noqa: E402
 from scan2ifc.synth import simulate  # noqa: E402
+from scan2ifc.types import PointCloud  # noqa: E402
 
 STAIR_TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_quarter_turn", "three_quarter_turn")
 SEED0 = 70_000
@@ -112,6 +114,23 @@ def main() -> int:
               f"railing {r['per_class']['railing']['f1']:.4f}, stair+railing {r['stair_instance']['f1']:.4f}")
     print(f"\nclassify_cloud end to end (features + prediction): {n_cls / t_cls / 1e6:.2f} M points/s "
           f"({args.threads} thread(s))")
+
+    # end to end on one dense scene (the per-scene fixed costs amortised as on a real scan)
+    c = simulate("half_turn", seed=SEED0 + 98, n_points=args.e2e_points).cloud
+    classify_cloud(PointCloud(c.xyz[:50_000]), model)  # compile and load outside the timing
+    t0 = time.perf_counter()
+    out = classify_cloud(c, model)
+    t_all = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    vf = compute_voxel_features(c, **model_feature_config(model))
+    t_feat = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    model.predict_proba(vf.features)
+    t_pred = time.perf_counter() - t0
+    print(f"classify_cloud on one {len(c) / 1e6:.1f} M point scene: {t_all:.2f} s = {len(c) / t_all / 1e6:.2f} M points/s "
+          f"(features {t_feat:.2f} s, predict on {len(vf.points)} representatives {t_pred:.2f} s = "
+          f"{len(vf.points) / t_pred / 1e6:.2f} M rows/s)")
+    del out, c, vf
 
     # prediction alone: compact forest vs scikit-learn, same rows, same kind of forest
     c = simulate("half_turn", seed=SEED0 + 99, n_points=1_000_000).cloud

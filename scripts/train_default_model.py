@@ -37,20 +37,36 @@ TEST_SEED0 = 90_000
 #: the feature settings of the shipped model (compute_features keyword arguments;
 #: the rest are the defaults)
 FEATURES: dict = {}
+#: every NEGATIVE_EVERY-th scene has no staircase at all, so that walls, furniture,
+#: columns and clutter are also learned where no stair is there to contrast them
+NEGATIVE_EVERY = 8
 
 
 def scene_spec(seed: int, i: int) -> dict:
-    """Settings of scene ``i``: every stair type in turn, mostly TLS, some mobile
-    scans, a few scenes with two stairwells and a range of densities."""
-    rng = np.random.default_rng(seed)
-    return dict(
-        stair_type=STAIR_TYPES[i % len(STAIR_TYPES)],
+    """Settings of scene ``i``, drawn widely so the model does not learn one
+    scanner or one building: every stair type in turn plus stair-free scenes;
+    TLS, mobile and RGB-D scans; densities over an order of magnitude; range
+    noise from a survey scanner's to a depth camera's; open risers, uneven
+    steps, two stairwells, and the furniture, columns, windows, clutter, storey
+    heights, slab and wall thicknesses and orientation the scene builder draws."""
+    rng = np.random.default_rng([seed, 0x5CA2])
+    negative = i % NEGATIVE_EVERY == NEGATIVE_EVERY - 1
+    mode = str(rng.choice(["tls", "mobile", "rgbd"], p=[0.55, 0.3, 0.15]))
+    lo, hi = {"tls": (1e5, 8e5), "mobile": (1e5, 6e5), "rgbd": (6e4, 2.5e5)}[mode]
+    noise = {"tls": (0.001, 0.006), "mobile": (0.003, 0.01), "rgbd": (0.002, 0.006)}[mode]
+    spec = dict(
+        stair_type="none" if negative else STAIR_TYPES[i % len(STAIR_TYPES)],
         seed=seed,
-        n_points=int(rng.choice([200_000, 300_000, 450_000])),
-        mode="mobile" if i % 4 == 3 else "tls",
-        two_stairs=bool(i % 5 == 4),
-        noise=float(rng.choice([0.002, 0.003, 0.005])),
+        n_points=int(np.exp(rng.uniform(np.log(lo), np.log(hi)))),
+        mode=mode,
+        noise=float(rng.uniform(*noise)),
+        two_stairs=bool(not negative and rng.random() < 0.25),
+        furniture=int(rng.integers(0, 7)),
     )
+    if not negative:
+        spec["open_risers"] = bool(rng.random() < 0.25)
+        spec["step_irregularity"] = float(rng.choice([0.0, 0.0, 0.003, 0.008]))
+    return spec
 
 
 def make_scene(seed: int, i: int, feature_config: dict | None):
@@ -62,16 +78,17 @@ def make_scene(seed: int, i: int, feature_config: dict | None):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=40, help="training scenes")
+    ap.add_argument("--scenes", type=int, default=48, help="training scenes")
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
     ap.add_argument("--estimator", default="random_forest")
-    ap.add_argument("--trees", type=int, default=32)
+    ap.add_argument("--trees", type=int, default=40)
     ap.add_argument("--max-depth", type=int, default=24)
-    ap.add_argument("--min-samples-leaf", type=int, default=2)
-    ap.add_argument("--max-train-rows", type=int, default=1_000_000)
+    ap.add_argument("--min-samples-leaf", type=int, default=3)
+    ap.add_argument("--max-train-rows", type=int, default=1_500_000)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--radii", default=None, help="feature radii in metres, e.g. 0.06,0.1,0.25,0.5")
     ap.add_argument("--voxel-size", type=float, default=None, help="base voxel size in metres")
+    ap.add_argument("--orient", default=None, help="normal orientation reference (default: the features' default)")
     ap.add_argument("-o", "--output", type=Path, default=default_model_path())
     args = ap.parse_args(argv)
 
@@ -79,6 +96,8 @@ def main(argv=None) -> int:
     fc = dict(FEATURES)
     if args.radii:
         fc["radii"] = tuple(float(r) for r in args.radii.split(","))
+    if args.orient:
+        fc["orient"] = args.orient
     if args.voxel_size:
         fc["voxel_size"] = args.voxel_size
     train = [make_scene(TRAIN_SEED0 + i, i, fc) for i in range(args.scenes)]

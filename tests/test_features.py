@@ -136,7 +136,7 @@ def _room(rng, n=60000, w=4.0, d=3.0, h=2.5):
     return xyz + rng.normal(scale=0.002, size=xyz.shape), labels
 
 
-@pytest.mark.parametrize("orient", ["column", "cloud"])
+@pytest.mark.parametrize("orient", ["space", "column", "cloud"])
 def test_normals_point_away_from_the_barycenter_and_heights(orient):
     xyz, lab = _room(np.random.default_rng(1))
     t = compute_features(PointCloud(xyz), radii=(0.1,), orient=orient)
@@ -157,6 +157,29 @@ def test_normals_point_away_from_the_barycenter_and_heights(orient):
     # a floor point sees the ceiling above and nothing below (the cap)
     assert np.median(ga[(lab == 33) & inner]) == pytest.approx(2.5, abs=0.03)
     assert np.median(gb[(lab == 33) & inner]) == pytest.approx(6.0)
+
+
+def test_normals_of_two_storeys_point_away_from_their_own_rooms():
+    # two rooms 2.6 m high stacked on a 0.25 m slab: the column's mid-height is
+    # near the slab, so only the free-space reference orients both storeys right
+    rng = np.random.default_rng(5)
+    n = 30000
+    g = rng.random((n, 2)) * [4.0, 3.0]
+    levels = {33: (0.0, 2.85), 22: (2.6, 5.45)}  # floors and ceilings of both storeys
+    parts = [np.c_[g, np.full(n, z)] for zs in levels.values() for z in zs]
+    xyz = np.concatenate(parts) + rng.normal(scale=0.002, size=(4 * n, 3))
+    t = compute_features(PointCloud(xyz), radii=(0.1,))
+    nz = t.column("normal_z_r100mm")
+    inner = (xyz[:, 0] > 0.3) & (xyz[:, 0] < 3.7) & (xyz[:, 1] > 0.3) & (xyz[:, 1] < 2.7)
+    for z0 in (0.0, 2.85):
+        m = inner & (np.abs(xyz[:, 2] - z0) < 0.05)
+        assert np.median(nz[m]) < -0.99, z0
+    for z0 in (2.6, 5.45):
+        m = inner & (np.abs(xyz[:, 2] - z0) < 0.05)
+        assert np.median(nz[m]) > 0.99, z0
+    # the column's mid-height (2.7 m) gets the upper floor wrong
+    old = compute_features(PointCloud(xyz), radii=(0.1,), orient="column").column("normal_z_r100mm")
+    assert np.median(old[inner & (np.abs(xyz[:, 2] - 2.85) < 0.05)]) > 0.99
 
 
 def test_invariant_to_offset_and_rotation_about_z():

@@ -38,9 +38,14 @@ surface_variation    e3 = lambda3 / (lambda1 + lambda2 + lambda3)
 verticality          1 - |Nz|
 normal_x/_y/_z       n oriented away from a reference point ("positive barycenter",
                      thesis Fig. 8): ceilings get Nz > 0, floors Nz < 0. The reference
-                     is the mid-height of the point's xy column (``orient="column"``,
-                     default, also right in multi-storey scans) or the cloud's
-                     barycenter (``orient="cloud"``, the thesis). normal_x and
+                     is the middle of the free vertical space around the point: between
+                     the nearest horizontal surfaces above and below it (``gap_above``,
+                     ``gap_below``), clipped to its column's floor and ceiling
+                     (``orient="space"``, default: right on every storey, where the
+                     column's mid-height (``orient="column"``) falls near the slab
+                     between two storeys and flips the upper floor and the lower
+                     ceiling), or the cloud's barycenter (``orient="cloud"``, the
+                     thesis). normal_x and
                      normal_y depend on the scene's azimuth and are not in the
                      default selection.
 direction_z          |v1_z|: 1 for a vertical line (a baluster), 0 for a horizontal one

@@ -33,6 +33,8 @@ DEFAULT_FEATURES = tuple(f for f in ALL_FEATURES if f not in ("normal_x", "norma
 DEFAULT_RADII = (0.1, 0.25, 0.5)
 
 _FUNC = "compute_features"
+#: references the normals can be oriented away from (see the package docstring)
+ORIENTS = ("space", "column", "cloud")
 #: a representative is on a horizontal surface (for the gaps) when, at the
 #: smallest scale, its verticality is below this ...
 HORIZONTAL_VERTICALITY = 0.25
@@ -156,7 +158,7 @@ def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quant
     check_param(isinstance(column_size, (int, float)) and column_size > 0, "column_size", _FUNC, "a float in (0, inf)", column_size)
     check_param(isinstance(column_quantile, (int, float)) and 0 <= column_quantile < 0.5, "column_quantile", _FUNC, "a float in [0, 0.5)", column_quantile)
     check_param(isinstance(flag_tolerance, (int, float)) and flag_tolerance >= 0, "flag_tolerance", _FUNC, "a float in [0, inf)", flag_tolerance)
-    check_param(orient in ("column", "cloud"), "orient", _FUNC, "'column' or 'cloud'", orient)
+    check_param(orient in ORIENTS, "orient", _FUNC, "'space', 'column' or 'cloud'", orient)
     unknown = [f for f in features if f not in ALL_FEATURES]
     check_param(not unknown and len(features) > 0, "features", _FUNC, f"a non-empty selection of {ALL_FEATURES}", tuple(features))
 
@@ -255,6 +257,34 @@ def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_col
         K.knn_kernel(L, LW, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a, aux, aux_cols)
 
 
+def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below):
+    """Re-orient the normals away from the middle of the free vertical space
+    around each point (``orient="space"``), in place.
+
+    The column's mid-height is the wrong reference in a multi-storey column:
+    the slab between two storeys sits near it, so the upper storey's floor and
+    the lower storey's ceiling get normals as if they were the other class.
+    The free space is bounded by the nearest horizontal surfaces above and
+    below (the gaps), clipped to the column's floor and ceiling (so the
+    bottom floor, with nothing below it, still has its room above). A floor
+    then always has its free space above it, a ceiling below it, whatever the
+    storey. The kernels oriented every normal so that ``n_z (z - ref_z) >= 0``;
+    flipping where the new reference lies on the other side gives the same as
+    orienting against the new reference directly.
+    """
+    z64 = z.astype(np.float64)
+    top = np.minimum(z64 + above, ceil_z)
+    bottom = np.maximum(z64 - below, floor_z)
+    d_new = z64 - 0.5 * (top + bottom)
+    flip = (z64 - ref_z) * d_new < 0
+    if not flip.any():
+        return
+    sign = np.where(flip, -1.0, 1.0).astype(np.float32)
+    for j, name in enumerate(names):
+        if name.startswith(("normal_x_", "normal_y_", "normal_z_")):
+            out[:, j] *= sign
+
+
 def compute_voxel_features(
     cloud: PointCloud,
     *,
@@ -265,7 +295,7 @@ def compute_voxel_features(
     column_size: float = 0.5,
     column_quantile: float = 0.005,
     flag_tolerance: float = 0.02,
-    orient: str = "column",
+    orient: str = "space",
     gap_column_size: float = 0.15,
     gap_tolerance: float = 0.05,
     gap_cap: float = 6.0,
@@ -321,14 +351,15 @@ def compute_voxel_features(
     m = len(B)
     out = np.zeros((m, len(names)), np.float32)
     floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
-    if orient == "column":
+    if orient in ("column", "space"):
         ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
     else:
         ref_z = np.full(m, B[:, 2].astype(np.float64).mean(), np.float32)
     col = 0
     from ..progress import progress
 
-    want_gaps = "gap_above" in features or "gap_below" in features
+    # "space" needs the gaps to find the free space around each point
+    want_gaps = "gap_above" in features or "gap_below" in features or orient == "space"
     # the smallest scale's verticality and planarity tell which representatives
     # lie on horizontal surfaces (for the gap features)
     aux = np.zeros((m if want_gaps else 1, 2), np.float32)
@@ -362,6 +393,8 @@ def compute_voxel_features(
         surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY)
         del aux
         above, below = _column_gaps(B, surface, gap_column_size, gap_tolerance, gap_cap)
+        if orient == "space":
+            _reorient_to_free_space(out, names, B[:, 2], ref_z, floor_z, ceil_z, above, below)
         if "gap_above" in features:
             out[:, col] = above
             col += 1
@@ -381,7 +414,7 @@ def compute_features(
     column_size: float = 0.5,
     column_quantile: float = 0.005,
     flag_tolerance: float = 0.02,
-    orient: str = "column",
+    orient: str = "space",
     gap_column_size: float = 0.15,
     gap_tolerance: float = 0.05,
     gap_cap: float = 6.0,
@@ -421,10 +454,12 @@ def compute_features(
         Thin columns for ``gap_above`` / ``gap_below``: side, the z band
         counted as the point's own surface, and the value where nothing lies
         above / below.
-    orient : "column" or "cloud"
-        Reference the normals are oriented away from: the mid-height of the
-        point's column (robust in multi-storey scans), or the cloud's
-        barycenter (the thesis).
+    orient : "space", "column" or "cloud"
+        Reference the normals are oriented away from: the middle of the free
+        vertical space around the point, between the nearest horizontal
+        surfaces above and below it (default: right on every storey of a
+        multi-storey scan), the mid-height of the point's xy column, or the
+        cloud's barycenter (the thesis).
     features : sequence of str
         Which features to compute (names of :data:`ALL_FEATURES`).
     chunk_size : int
