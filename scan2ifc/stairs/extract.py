@@ -363,6 +363,7 @@ class _Context:
         # (the best-seen treads: upper treads seen at grazing angles are mere strips)
         self._tread_minor = float(np.quantile([p.minor for p in tread_like], 0.9)) if tread_like else 0.3
         self.point_count = len(index)
+        self._demoted: set[int] = set()  # floor-labelled patches found to be treads (ids)
         self.chain_indices: list[np.ndarray] = []
         self.paths: list[list[int]] = []
         log.debug("%d horizontal patches", len(self.patches))
@@ -574,7 +575,7 @@ class _Context:
 
     # ---------------------------------------------------------------- chain
     def _kind(self, p: Patch) -> str:
-        if p.floor:
+        if p.floor and id(p) not in self._demoted:
             return "floor"
         if p.minor >= self.s["landing_min_depth"]:
             return "landing"
@@ -716,9 +717,102 @@ class _Context:
             del path[drop]
         return path
 
+    def _end_face(self, p: Patch, below: bool, h_ref: float):
+        """The storey level beyond an end of the chain that no surface showed,
+        from the riser face there: a cloud cropped to the stair (or a classifier
+        that took the lowest and highest treads for floor) leaves the first
+        riser's face standing on a floor that is not in the cloud, and the last
+        one rising to it. The face runs from the patch's edge down (or up) one
+        riser and stops; a wall or post would go on. Returns (elevation,
+        uncertainty, plan centre) or None."""
+        s = self.s
+        z = self.pts[:, 2]
+        vert = self.vertical & ~self.is_floor
+        lo, hi = (p.elevation - 1.3 * h_ref, p.elevation - 0.01) if below else (p.elevation + 0.01, p.elevation + 1.3 * h_ref)
+        cand = np.flatnonzero(vert & (z > lo) & (z < hi))
+        if len(cand) < s["riser_min_points"] or p.support == 0:
+            log.debug("end face %s %.3f: %d candidates", below, p.elevation, len(cand))
+            return None
+        tree = cKDTree(self.pts[p.index, :2])
+        reach = 0.08  # the face stands at the patch's edge
+        dist, _ = tree.query(self.pts[cand, :2], distance_upper_bound=reach)
+        face = cand[np.isfinite(dist)]
+        if len(face) < s["riser_min_points"]:
+            return None
+        # the face's own points whatever their normals: normals lean off the
+        # vertical in the last centimetres before an edge, positions do not
+        on = np.flatnonzero(~self.is_floor & (z > lo - 0.03) & (z < hi + 0.03))
+        d_on, _ = cKDTree(self.pts[face, :2]).query(self.pts[on, :2], distance_upper_bound=0.012)
+        ez = z[on[np.isfinite(d_on)]]
+        ez = ez[(ez < p.elevation - 0.01) if below else (ez > p.elevation + 0.01)]
+        end = float(np.quantile(ez, 0.01 if below else 0.99))
+        rise = abs(end - p.elevation)
+        # one riser of this stair (a first or last riser differs from the rest by a
+        # floor finish at most: a few centimetres)
+        if not (s["min_riser"] <= rise <= s["max_riser"]) or abs(rise - h_ref) > 0.25 * h_ref:
+            log.debug("end face %s %.3f: rise %.3f", below, p.elevation, rise)
+            return None
+        # a face covers its height, not a few centimetres of it (a stringer's edge, a nosing)
+        occupied = np.histogram(ez, bins=5, range=(min(end, p.elevation), max(end, p.elevation)))[0] > 0
+        if occupied.sum() < 4:
+            log.debug("end face %s %.3f: covers %d/5", below, p.elevation, occupied.sum())
+            return None
+        # and it stops: a wall or a post beside the end goes on beyond it
+        blo, bhi = (end - 0.25, end - 0.02) if below else (end + 0.02, end + 0.25)
+        cand2 = np.flatnonzero(vert & (z > blo) & (z < bhi))
+        if len(cand2):
+            d2, _ = tree.query(self.pts[cand2, :2], distance_upper_bound=reach)
+            if np.isfinite(d2).sum() > 0.3 * len(face):
+                log.debug("end face %s %.3f: goes on", below, p.elevation)
+                return None
+        edge = ez[(ez < end + 0.02) if below else (ez > end - 0.02)]
+        unc = max(float(np.std(edge)) / math.sqrt(max(len(edge), 1)), 0.003)
+        return end, unc, self.pts[face, :2].mean(axis=0)
+
+    def _close_ends(self, path: list[int]) -> list[int]:
+        """Add the storey levels beyond the chain's ends that only riser faces show (see :meth:`_end_face`)."""
+        P = self.patches
+        # only among labelled stair points: in a whole unlabelled frame the vertical
+        # points beyond a chain's end are walls and clutter as often as a riser
+        if len(path) < 3 or self.strict:
+            return path
+        z = np.array([P[i].elevation for i in path])
+        gaps = np.diff(z)
+        plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
+        if len(plausible) == 0:
+            return path
+        h = float(np.median(plausible))
+        path = list(path)
+
+        def small(p):
+            # a tread, or a floor-labelled patch no deeper than one (a big floor is a floor)
+            return self._kind(p) == "tread" or (p.floor and p.minor < self.s["landing_min_depth"])
+
+        for below in (True, False):
+            p = P[path[0] if below else path[-1]]
+            if not small(p):
+                continue
+            found = self._end_face(p, below, h)
+            if found is None:
+                continue
+            elevation, unc, centre = found
+            virtual = Patch(
+                index=np.zeros(0, np.int64), elevation=float(elevation), sigma=float(unc), cells=np.zeros(0, np.int64),
+                centroid=np.asarray(centre, float), axes=np.eye(2), major=0.0, minor=0.0, area=0.0, floor=True,
+            )
+            if p.floor:
+                self._demoted.add(id(p))
+            self.patches.append(virtual)
+            log.info("storey level not seen %s the stair: %.3f m from the riser face", "below" if below else "above", elevation)
+            if below:
+                path.insert(0, len(self.patches) - 1)
+            else:
+                path.append(len(self.patches) - 1)
+        return path
+
     def _measure(self, path: list[int]) -> StairParameters:
         P = self.patches
-        path = self._regular(path)
+        path = self._close_ends(self._regular(path))
         kinds = [self._kind(P[i]) for i in path]
         # split the chain into flights: (start patch | None, [tread patches], arrival patch | None)
         flights_nodes = []

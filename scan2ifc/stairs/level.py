@@ -60,6 +60,78 @@ def _refine_up(normals: np.ndarray, up: np.ndarray, angles=(0.5, 0.2, 0.08)) -> 
     return up, used
 
 
+def _refine_up_planes(xyz: np.ndarray, normals: np.ndarray, up: np.ndarray, *, voxel: float,
+                      cone: float = 0.3, iterations: int = 3) -> tuple[np.ndarray, int]:
+    """Up as the mean normal of planes fitted to the *positions* of the
+    horizontal surfaces. Point normals near an edge mix the two faces: at a
+    stair's nosing (tread and the riser below) and at its back corner (tread
+    and the riser above) both lean towards the foot of the flight, so on a
+    cloud of little but stair the normals tilt the estimate by a degree or
+    more. The positions of a tread's points lie on the tread's plane whatever
+    their normals, so a trimmed plane fit per connected surface is unbiased."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    used = 0
+    for _ in range(iterations):
+        sel = np.flatnonzero(np.abs(normals @ up) >= np.cos(cone))
+        if len(sel) < 30:
+            break
+        p = xyz[sel]
+        tree = cKDTree(p)
+        # neighbours on one surface: a few point spacings (a sparse cloud is coarser than the voxel)
+        spacing = float(np.median(tree.query(p, k=2)[0][:, 1]))
+        pairs = tree.query_pairs(min(max(1.6 * voxel, 2.5 * spacing), 0.1), output_type="ndarray")
+        if len(pairs) == 0:
+            break
+        g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(p), len(p)))
+        ncomp, comp = connected_components(g, directed=False)
+        acc = np.zeros(3)
+        used = 0
+        for c in np.flatnonzero(np.bincount(comp, minlength=ncomp) >= 40):
+            q = p[comp == c]
+            keep = np.ones(len(q), bool)
+            nrm = None
+            for _trim in range(3):
+                centre = q[keep].mean(axis=0)
+                _, sv, vt = np.linalg.svd(q[keep] - centre, full_matrices=False)
+                nrm = vt[2] if vt[2] @ up >= 0 else -vt[2]
+                res = (q - centre) @ nrm
+                mad = 1.4826 * float(np.median(np.abs(res[keep])))
+                new = np.abs(res) <= max(3.0 * mad, 0.003)
+                if new.sum() < 30 or np.array_equal(new, keep):
+                    break
+                keep = new
+            # a surface too small or too narrow to fix a plane's tilt says nothing
+            if nrm is None or sv[1] < 0.05 * np.sqrt(keep.sum()) or nrm @ up < np.cos(cone):
+                continue
+            acc += keep.sum() * nrm
+            used += int(keep.sum())
+        if not acc.any():
+            break
+        new_up = acc / np.linalg.norm(acc)
+        done = float(new_up @ up) > np.cos(1e-5)
+        up = new_up
+        if done:
+            break
+    return up, used
+
+
+def _camera_frame(xyz_world: np.ndarray) -> bool:
+    """Whether the points are in a depth camera's own frame: all in front of
+    the origin (the camera) within a field of view, and near it. There z is
+    the optical axis, never the up direction."""
+    r = np.linalg.norm(xyz_world, axis=1)
+    ok = r > 0
+    if ok.sum() < 30:
+        return False
+    xyz_world, r = xyz_world[ok], r[ok]
+    # (half-angle 65 degrees: wider than the diagonal field of view of common depth cameras)
+    in_view = float(np.mean(xyz_world[:, 2] > np.cos(np.radians(65.0)) * r))
+    return in_view >= 0.99 and float(np.median(r)) < 15.0
+
+
 def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> np.ndarray:
     """Up from scratch: among the dominant normal directions, the one whose
     biggest plane is the lowest of its planes (the floor). With a
@@ -130,12 +202,19 @@ def estimate_up(
     if len(pts) < 30:
         return np.array([0.0, 0.0, 1.0])
     normals, flatness = estimate_normals(pts, k=k_normals)
+    all_pts, all_normals = pts, normals  # (the plane fits want every point of a surface, its rims too)
     flat = flatness > 0.8
     pts, normals = pts[flat], normals[flat]
+    sensor = -np.asarray(cloud.offset, float)
+    if isinstance(up_hint, str) and up_hint == "z" and _camera_frame(pts - sensor):
+        # an RGB-D frame in the camera's axes (z the optical axis): "z" cannot be meant
+        log.info("the points lie in a camera's field of view: levelling on the floor instead of z")
+        up_hint = "auto"
     if isinstance(up_hint, str) and up_hint == "auto":
         # an RGB-D frame is in sensor coordinates: its origin is the camera
-        sensor = -np.asarray(cloud.offset, float)
         near = np.linalg.norm(np.median(pts, axis=0) - sensor) < 15.0
+        # (no plane refinement here: a frame's floor dominates its normals, and
+        # extract_stairs re-levels an unlabelled frame on the stair's own treads)
         return _auto_up(pts, normals, viewpoint=sensor if near else None)
     hint = np.array([0.0, 0.0, 1.0]) if (isinstance(up_hint, str) and up_hint == "z") else np.asarray(up_hint, float)
     if hint.shape != (3,) or not np.linalg.norm(hint) > 0:
@@ -145,7 +224,8 @@ def estimate_up(
     if support < 20:
         log.info("too few horizontal surfaces to estimate the up direction; keeping the hint")
         return hint
-    return up
+    refined, support = _refine_up_planes(all_pts, all_normals, up, voxel=voxel)
+    return refined if support >= 100 else up
 
 
 def level_cloud(
