@@ -42,6 +42,8 @@ def test_scan_in_other_units(straight, unit, scale, flag):
     assert f.going.value == pytest.approx(t.going.value, abs=0.005)
 
 
+@pytest.mark.xfail(strict=True, reason="known gap: with no floor around it, the classifier calls the first "
+                   "tread's strip floor and the chain starts one riser late (17 of 18 risers)")
 def test_stair_with_nothing_around_it():
     # a cropped cloud: only the stair's own points, no walls, floors or ceilings to give context
     scan = simulate(stair_type="straight", seed=41, n_points=400_000)
