@@ -693,12 +693,10 @@ class _Context:
         P = self.patches
         path = list(path)
         for _ in range(len(path)):
-            z = np.array([P[i].elevation for i in path])
-            gaps = np.diff(z)
-            plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
-            if len(plausible) == 0:
+            gaps = np.diff([P[i].elevation for i in path])
+            h = self._typical_riser(gaps)
+            if h is None:
                 return path
-            h = float(np.median(plausible))
             close = np.flatnonzero(gaps < 0.6 * h)
             if len(close) == 0:
                 return path
@@ -769,6 +767,12 @@ class _Context:
         unc = max(float(np.std(edge)) / math.sqrt(max(len(edge), 1)), 0.003)
         return end, unc, self.pts[face, :2].mean(axis=0)
 
+    def _typical_riser(self, gaps) -> float | None:
+        """Median of the elevation steps that are riser-sized (None if none is)."""
+        gaps = np.asarray(gaps, float)
+        plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
+        return float(np.median(plausible)) if len(plausible) else None
+
     def _close_ends(self, path: list[int]) -> list[int]:
         """Add the storey levels beyond the chain's ends that only riser faces show (see :meth:`_end_face`)."""
         P = self.patches
@@ -777,11 +781,9 @@ class _Context:
         if len(path) < 3 or self.strict:
             return path
         z = np.array([P[i].elevation for i in path])
-        gaps = np.diff(z)
-        plausible = gaps[(gaps >= self.s["min_riser"]) & (gaps <= self.s["max_riser"])]
-        if len(plausible) == 0:
+        h = self._typical_riser(np.diff(z))
+        if h is None:
             return path
-        h = float(np.median(plausible))
         path = list(path)
 
         def small(p):
