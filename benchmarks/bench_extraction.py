@@ -13,7 +13,7 @@ points missed and others taken for stair), or both, one table each.
 
     python benchmarks/bench_extraction.py              # 33 scenes, truth labels
     python benchmarks/bench_extraction.py --quick      # 14 scenes
-    python benchmarks/bench_extraction.py --labels both --model /work/models/quick.npz
+    python benchmarks/bench_extraction.py --labels both --model my_model.npz
     python benchmarks/bench_extraction.py --noise 0.005 --n-points 300000
 """
 

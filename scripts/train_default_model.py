@@ -7,7 +7,7 @@ metrics (overall accuracy, per-class scores, stair F1 with Stair and Railing
 apart and together) and writes the model plus its metrics JSON.
 
     python scripts/train_default_model.py                  # the shipped model
-    python scripts/train_default_model.py --scenes 12 --test-scenes 4 -o /tmp/m.npz   # a quick one
+    python scripts/train_default_model.py --scenes 12 --test-scenes 4 -o quick_model.npz   # a quick one
 
 Only coordinates are used (the simulator colours points by class, so rgb and
 intensity would be a give-away; the features never read them).
