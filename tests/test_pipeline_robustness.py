@@ -83,7 +83,8 @@ def test_big_scan_goes_through_the_tiles(tmp_path):
     cfg = {"pipeline": {"tile_above": 1000}, "tile": {"tile_size": 4.0, "overlap": 1.2}}
     tiled = run_pipeline(scan, tmp_path / "t.ifc", config=cfg)
     whole = run_pipeline(scan, None)
-    assert "tile" in " ".join(tiled.timings) or tiled.timings  # the tiled stages report their own timings
+    # only the tiled path splits the file into tiles and selects the stairwells
+    assert {"split", "select"} <= set(tiled.timings) and "split" not in whole.timings
     assert [f.risers for s in tiled.stairs for f in s.flights] == [f.risers for s in whole.stairs for f in s.flights]
     for a, b in zip(tiled.stairs[0].flights, whole.stairs[0].flights):
         assert a.riser_height.value == pytest.approx(b.riser_height.value, abs=0.001)
