@@ -58,6 +58,10 @@ PIPELINE_DEFAULTS: dict[str, Any] = {
     # when the classifier labels no staircase, search the geometry alone for stepped surfaces: a scan of
     # only a stair (an RGB-D frame, a cropped cloud) has no walls or floors to learn the context from
     "geometry_fallback": True,
+    # a single depth-camera frame (all points in one field of view from the sensor at the origin) is
+    # searched by geometry alone: the classifier's context features (height under the ceiling, free
+    # space above and below) need a room, and a frame sees a fragment of one
+    "frames_by_geometry": True,
     # a scan file with more points than this is read, levelled and classified tile by tile (see
     # docs/tiling.md and the [tile] section); 0 never tiles. 30 M keeps an untiled run under ~6 GB.
     "tile_above": 30_000_000,
@@ -303,10 +307,13 @@ def run_pipeline(
         cloud, labels, rotation, source = _read_level_classify(scan, cfg, pipe, read_options, timings)
 
     with timed("extract", timings):
-        stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
-        if not stairs and pipe["geometry_fallback"] and tiled is None:
-            log.info("%s: the classifier found no staircase; searching the geometry alone", source)
-            stairs = tuple(_stage("extract")(cloud, None, **cfg["extract"]))
+        if labels is None:
+            stairs = _by_geometry(cloud, cfg)
+        else:
+            stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
+            if not stairs and pipe["geometry_fallback"] and tiled is None:
+                log.info("%s: the classifier found no staircase; searching the geometry alone", source)
+                stairs = _by_geometry(cloud, cfg)
     point_count = tiled.point_count if tiled is not None else len(cloud)
     if not stairs:
         raise NoStairFound(f"{source}: no staircase found in {point_count:,} points")
@@ -364,6 +371,12 @@ def run_pipeline(
     return result
 
 
+def _by_geometry(cloud: PointCloud, cfg) -> tuple:
+    """Stairs found in the geometry alone; a label field the file carried is not ours and is ignored."""
+    bare = PointCloud(cloud.xyz, {k: v for k, v in cloud.attributes.items() if k != "label"}, cloud.offset, cloud.source)
+    return tuple(_stage("extract")(bare, None, **cfg["extract"]))
+
+
 def _declared_points(scan, read_options) -> int:
     """Points the scan file's header declares (0 when it does not say, or cannot be streamed)."""
     from .io import stream
@@ -392,11 +405,18 @@ def _read_level_classify(scan, cfg, pipe, read_options, timings):
     with timed("units", timings):
         cloud, scale = convert_units(cloud, pipe["units"])
 
+    from .stairs.level import is_camera_frame
+
+    # (judged in the frame's own axes: once levelled, a frame looking down at a
+    # stair is a cone about -z, like a crop of a TLS scan below its scanner)
+    frame = pipe["frames_by_geometry"] and is_camera_frame(cloud)
     rotation = None
     if pipe["level"]:
         with timed("level", timings):
             cloud, rotation = _stage("level")(cloud, **cfg["level"])
-
+    if frame:
+        log.info("%s: a single depth-camera frame; the stair is searched in the geometry alone", source)
+        return cloud, None, rotation, source
     with timed("classify", timings):
         from .classify import load_default_model, load_model
 

@@ -37,3 +37,16 @@ def test_kinect_frame_gives_the_published_steps():
     assert np.all(np.abs(heights[1:] - HEIGHTS[1:]) < 0.01)
     assert abs(heights[0] - HEIGHTS[0]) < 0.02
     assert 0.7 < f.width.value < 1.1
+
+
+def test_kinect_frame_through_the_whole_pipeline():
+    # the main command on the real frame: recognised as one camera view, levelled on its
+    # floor and searched by geometry, so the classifier's room context cannot mislead it
+    from scan2ifc import run_pipeline
+
+    r = run_pipeline(shared_file("stair-perception-kinect2", "0001_cloud.pcd"), None)
+    assert len(r.stairs) == 1 and len(r.stairs[0].flights) == 1
+    f = r.stairs[0].flights[0]
+    assert f.risers == 5
+    assert np.all(np.abs(np.array(f.goings) - DEPTHS) < 0.015)
+    assert np.all(np.abs(np.array(f.riser_heights[1:4]) - HEIGHTS[1:]) < 0.01)

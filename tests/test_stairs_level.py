@@ -59,3 +59,19 @@ def test_auto_up_finds_the_floor_of_a_sideways_frame():
     sideways, R = _tilt(bare, (1.0, 0.0, 0.0), 90.0)  # z up -> -y
     up = estimate_up(sideways, None, up_hint="auto")
     assert float(up @ (R @ [0.0, 0.0, 1.0])) > 0.999
+
+
+def test_camera_frame_is_told_from_a_station_whatever_the_frame_axes():
+    from scan2ifc.stairs.level import is_camera_frame
+    from scan2ifc.synth import simulate
+
+    frame = simulate(stair_type="straight", mode="rgbd", frame="sensor", seed=3, n_points=20_000).cloud
+    assert is_camera_frame(frame)
+    # the same frame exported with y forward instead of z (as the Kinect sample is) is still one view
+    turned, _ = _tilt(frame, (1, 0, 0), -90.0)
+    assert is_camera_frame(turned)
+    # a TLS station sees all around its origin; a georeferenced cloud is far from the origin
+    tls = simulate(stair_type="straight", mode="tls", seed=3, n_points=20_000).cloud
+    assert not is_camera_frame(tls)
+    far = PointCloud(frame.xyz + [2.5e6, 5.6e6, 300.0], offset=np.array([2.5e6, 5.6e6, 300.0]))
+    assert not is_camera_frame(far)

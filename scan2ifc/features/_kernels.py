@@ -37,6 +37,9 @@ RAW_NAMES = (
     "density",
     "plane_offset",
     "centroid_offset",
+    "centroid_dz",
+    "above_fraction",
+    "below_fraction",
 )
 N_RAW = len(RAW_NAMES)
 
@@ -100,6 +103,11 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
     if count >= 1:
         vals[12] = 1.0 if below < 0.5 else 0.0
         vals[13] = 1.0 if above < 0.5 else 0.0
+        # the flags' graded versions: a floor has the walls, steps and furniture
+        # standing on it above it, a ceiling the walls hanging below it, and a
+        # share does not flip on one noisy neighbour as the flags do
+        vals[18] = above / count
+        vals[19] = below / count
     if count >= 3:
         s1x, s1y, s1z = np.float64(s1x), np.float64(s1y), np.float64(s1z)
         inv_n = 1.0 / count
@@ -193,6 +201,10 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
             r = (volume * 3.0 / (4.0 * math.pi)) ** (1.0 / 3.0)
             vals[15] = abs(nx * mx + ny * my + nz * mz) / r
             vals[16] = math.sqrt(mx * mx + my * my + mz * mz) / r
+            # signed height of the centroid above the point, in radii: which
+            # side of a horizontal surface the rest of the scene lies on,
+            # independent of any orientation reference
+            vals[17] = mz / r
     for j in range(N_RAW):
         c = cols[j]
         if c >= 0:

@@ -119,17 +119,43 @@ def _refine_up_planes(xyz: np.ndarray, normals: np.ndarray, up: np.ndarray, *, v
 
 
 def _camera_frame(xyz_world: np.ndarray) -> bool:
-    """Whether the points are in a depth camera's own frame: all in front of
-    the origin (the camera) within a field of view, and near it. There z is
-    the optical axis, never the up direction."""
+    """Whether the points are a depth camera's frame in a sensor-centred system:
+    all in front of the origin (the camera) within a field of view, and near it.
+
+    Such a frame is often not gravity-aligned (the camera's axes, or a mount's),
+    so its "z" cannot be trusted as up. The view axis is the mean viewing
+    direction, not assumed to be z: exports differ (z forward in the camera
+    convention, y forward in others). A view straight down is excluded, as a
+    crop of a TLS scan below its scanner looks like one, and z is up there.
+    """
     r = np.linalg.norm(xyz_world, axis=1)
     ok = r > 0
     if ok.sum() < 30:
         return False
-    xyz_world, r = xyz_world[ok], r[ok]
+    d = xyz_world[ok] / r[ok, None]
+    axis = d.mean(axis=0)
+    if np.linalg.norm(axis) < 0.5:  # points all around the origin: a TLS station, not one view
+        return False
+    axis /= np.linalg.norm(axis)
+    if axis[2] < -0.9:
+        return False
     # (half-angle 65 degrees: wider than the diagonal field of view of common depth cameras)
-    in_view = float(np.mean(xyz_world[:, 2] > np.cos(np.radians(65.0)) * r))
-    return in_view >= 0.99 and float(np.median(r)) < 15.0
+    in_view = float(np.mean(d @ axis > np.cos(np.radians(65.0))))
+    return in_view >= 0.99 and float(np.median(r[ok])) < 15.0
+
+
+def is_camera_frame(cloud: PointCloud, max_points: int = 200_000, seed: int = 0) -> bool:
+    """Whether ``cloud`` is a single depth-camera frame in sensor coordinates.
+
+    True when (nearly) every point lies in one field of view (a cone of
+    65 degrees half-angle) from the local origin and near it (median range
+    under 15 m); see :func:`_camera_frame`. A TLS station (points all around
+    its origin), a georeferenced or merged scan is not one.
+    """
+    xyz = cloud.xyz - cloud.offset
+    if len(xyz) > max_points:
+        xyz = xyz[np.random.default_rng(seed).choice(len(xyz), max_points, replace=False)]
+    return _camera_frame(xyz + np.asarray(cloud.offset, float))
 
 
 def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> np.ndarray:
