@@ -106,11 +106,15 @@ def classify_cloud(
         raise ModelError(f"classify_cloud: the model's feature settings are not supported ({exc})") from None
     if vf.features.names != model.feature_names_in_:
         raise ModelError(feature_mismatch(model.feature_names_in_, vf.features.names))
-    p = model.predict_proba(vf.features)
-    if smooth:
-        p = _smooth(vf.points, p, smooth_radius)
     classes = tuple(int(c) for c in model.classes_)
-    lab = model.classes_[np.argmax(p, axis=1)] if len(p) else np.zeros(0, np.uint8)
+    if smooth or proba:
+        p = model.predict_proba(vf.features)
+        if smooth:
+            p = _smooth(vf.points, p, smooth_radius)
+        lab = model.classes_[np.argmax(p, axis=1)] if len(p) else np.zeros(0, np.uint8)
+    else:  # labels only: the forest's walk may stop once each winner is settled
+        p = None
+        lab = model.predict(vf.features) if len(vf.points) else np.zeros(0, np.uint8)
     if vf.inverse is not None:
         lab = lab[vf.inverse]
         p = p[vf.inverse] if proba else None

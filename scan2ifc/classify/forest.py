@@ -259,6 +259,95 @@ def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
                     out[i, j] = a[j] / nt
 
 
+@nb.njit(cache=True, parallel=True)
+def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out):
+    # As _predict for an averaging ensemble, but a row leaves the walk as soon as
+    # its most probable class is settled: each tree adds at most 1 to a class,
+    # so when the leader is ahead of the runner-up by more than the trees left,
+    # no outcome of those trees can change the argmax. Most points of a scan
+    # (the middle of a wall, a floor) are settled by about half the trees.
+    n = X.shape[0]
+    c = leaf_values.shape[1]
+    nt = len(roots)
+    block = 256
+    group = 8
+    nblocks = (n + block - 1) // block
+    for b in nb.prange(nblocks):
+        i0 = b * block
+        i1 = min(n, i0 + block)
+        acc = np.zeros((i1 - i0, c))
+        active = np.arange(i0, i1)
+        na = i1 - i0
+        cur = np.empty(group, np.int32)
+        for t in range(nt):
+            root = roots[t]
+            for g0 in range(0, na, group):
+                m = min(na, g0 + group) - g0
+                for k in range(m):
+                    cur[k] = root
+                walking = True
+                while walking:
+                    walking = False
+                    for k in range(m):
+                        node = cur[k]
+                        f = nodes[node, 0]
+                        if f >= 0:
+                            cur[k] = nodes[node, 3 - np.int32(X[active[g0 + k], f] <= nodes_f[node, 1])]
+                            walking = True
+                for k in range(m):
+                    row = nodes[cur[k], 2]
+                    r = active[g0 + k] - i0
+                    for j in range(c):
+                        acc[r, j] += leaf_values[row, j]
+            left = nt - 1 - t
+            if left > 0 and (t & 3) == 3:  # compact the active rows every 4 trees
+                keep = 0
+                for a in range(na):
+                    r = active[a] - i0
+                    best = -1.0
+                    second = -1.0
+                    for j in range(c):
+                        v = acc[r, j]
+                        if v > best:
+                            second = best
+                            best = v
+                        elif v > second:
+                            second = v
+                    if best - second <= left + 1e-6:
+                        active[keep] = active[a]
+                        keep += 1
+                na = keep
+                if na == 0:
+                    break
+        for i in range(i0, i1):
+            best = 0
+            for j in range(1, c):
+                if acc[i - i0, j] > acc[i - i0, best]:
+                    best = j
+            out[i] = best
+
+
+def predict_classes(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000) -> np.ndarray:
+    """Column index (n,) int64 of the most probable class of each float32 row of ``X``.
+
+    The same as ``argmax(predict_proba(ens, X), axis=1)`` (first column on
+    ties; a near tie may fall the other way, the probabilities being summed in
+    another order), faster for an averaging ensemble, whose walk stops early
+    once the winner is settled.
+    """
+    X = np.ascontiguousarray(X, dtype=np.float32)
+    if ens.kind != "mean":
+        return np.argmax(predict_proba(ens, X, chunk_size), axis=1)
+    if X.ndim != 2 or X.shape[1] != ens.n_features:
+        raise ModelError(f"the model expects {ens.n_features} feature columns, got {X.shape[1] if X.ndim == 2 else X.shape}")
+    out = np.empty(len(X), np.int64)
+    nodes = ens.packed_nodes
+    for a in range(0, len(X), chunk_size):
+        b = min(a + chunk_size, len(X))
+        _predict_classes(X[a:b], nodes, nodes.view(np.float32), ens.roots, ens.leaf_values, out[a:b])
+    return out
+
+
 def predict_proba(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000) -> np.ndarray:
     """Class probabilities (n, n_classes) float32 of float32 rows ``X`` (n, n_features)."""
     X = np.ascontiguousarray(X, dtype=np.float32)

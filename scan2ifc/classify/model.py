@@ -238,8 +238,8 @@ class PointClassifier:
 
     def predict(self, features: FeatureTable) -> np.ndarray:
         """Class codes, (n,) uint8."""
-        p = self.predict_proba(features)
-        return self.classes_[np.argmax(p, axis=1)]
+        X = self._check(features, "predict")
+        return self.classes_[forest.predict_classes(self.ensemble_, X)]
 
     # -- persistence ---------------------------------------------------------------------------
     def header(self) -> dict:
