@@ -35,8 +35,14 @@ STAIR_TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_qua
 TRAIN_SEED0 = 10_000
 TEST_SEED0 = 90_000
 #: the feature settings of the shipped model (compute_features keyword arguments;
-#: the rest are the defaults)
-FEATURES: dict = {}
+#: the rest are the defaults): a fourth, 1 m scale (whether the room lies above
+#: or below a surface, how far a railing or step stands from the wall), described
+#: at its own 0.25 m voxels so it costs little; normals oriented so that a floor
+#: with nothing scanned below it keeps its free space above ("open")
+FEATURES: dict = {"radii": (0.1, 0.25, 0.5, 1.0), "orient": "open", "coarse_radius": 1.0}
+#: the shipped model averages its class probabilities over this radius (metres)
+#: before taking the winner; it is scored that way and classify_cloud does the same
+SMOOTH_RADIUS = 0.07
 #: every NEGATIVE_EVERY-th scene has no staircase at all, so that walls, furniture,
 #: columns and clutter are also learned where no stair is there to contrast them
 NEGATIVE_EVERY = 8
@@ -81,14 +87,23 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=48, help="training scenes")
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
     ap.add_argument("--estimator", default="random_forest")
-    ap.add_argument("--trees", type=int, default=40)
-    ap.add_argument("--max-depth", type=int, default=24)
+    ap.add_argument("--trees", type=int, default=24)
+    ap.add_argument("--max-depth", type=int, default=20)
     ap.add_argument("--min-samples-leaf", type=int, default=3)
+    ap.add_argument("--class-balance", type=float, default=0.0,
+                    help="weight rows by class share ** -this (0: as they come, 1: balanced)")
+    ap.add_argument("--point-weight", type=float, default=0.0,
+                    help="weight representatives by their point count ** this")
+    ap.add_argument("--smooth-radius", type=float, default=SMOOTH_RADIUS,
+                    help="score (and classify) with class probabilities averaged over this radius in metres "
+                         "(0: no smoothing)")
     ap.add_argument("--max-train-rows", type=int, default=1_500_000)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--radii", default=None, help="feature radii in metres, e.g. 0.06,0.1,0.25,0.5")
     ap.add_argument("--voxel-size", type=float, default=None, help="base voxel size in metres")
     ap.add_argument("--orient", default=None, help="normal orientation reference (default: the features' default)")
+    ap.add_argument("--coarse-radius", type=float, default=None,
+                    help="describe scales of at least this radius at their own voxel centroids (faster)")
     ap.add_argument("-o", "--output", type=Path, default=default_model_path())
     args = ap.parse_args(argv)
 
@@ -100,12 +115,16 @@ def main(argv=None) -> int:
         fc["orient"] = args.orient
     if args.voxel_size:
         fc["voxel_size"] = args.voxel_size
+    if args.coarse_radius:
+        fc["coarse_radius"] = args.coarse_radius
     train = [make_scene(TRAIN_SEED0 + i, i, fc) for i in range(args.scenes)]
     test = [make_scene(TEST_SEED0 + i, i, fc) for i in range(args.test_scenes)]
     t1 = time.perf_counter()
     print(f"simulated and featurised {len(train)} + {len(test)} scenes in {t1 - t0:.0f} s", flush=True)
     res = train_model(None, scenes=train, test_sources=test, estimator=args.estimator, n_estimators=args.trees,
                       max_depth=args.max_depth, min_samples_leaf=args.min_samples_leaf,
+                      class_balance=args.class_balance, point_weight=args.point_weight,
+                      smooth_radius=args.smooth_radius or None,
                       max_train_rows=args.max_train_rows, random_state=0, n_jobs=args.jobs)
     m = res.metrics
     print(f"trained on {res.n_train_rows} representatives in {time.perf_counter() - t1:.0f} s "

@@ -198,7 +198,7 @@ def test_classifier_learns_generated_rooms_and_classifies_a_new_one():
     assert m["accuracy"] > 0.95, format_report(m)
     for cls in ("wall", "floor", "ceiling", "column", "railing"):
         assert m["per_class"][cls]["f1"] > 0.85, (cls, format_report(m))
-    # smoothing (it erodes thin railings a little, hence off by default); probabilities on request
+    # smoothing on request (a model trained without smooth_radius does not smooth); probabilities on request
     sm = classify_cloud(new, res.model, smooth=True, proba=True)
     assert evaluate(truth, sm.labels)["accuracy"] > 0.97
     assert sm.proba.shape == (len(truth), len(sm.classes))
@@ -285,3 +285,34 @@ def test_default_model_ships_and_finds_the_stairs_of_an_unseen_scene():
     m = evaluate(lab[ok], out.labels[ok])
     assert m["accuracy"] > 0.9, format_report(m)
     assert m["stair_instance"]["f1"] > 0.85, format_report(m)
+
+
+def test_weights_and_smoothing_radius_travel_with_the_model(tmp_path):
+    from scan2ifc.classify.model import load_model
+
+    scenes = [_scene(s, n=15000) for s in (21, 22)]
+    held = [_scene(23, n=15000)]
+    kw = {"test_sources": held, "n_estimators": 6, "max_depth": 12, "feature_config": {"radii": (0.1, 0.3)}}
+    plain = train_model(scenes, **kw)
+    res = train_model(scenes, class_balance=0.5, point_weight=0.5, smooth_radius=0.08, **kw)
+    assert res.model.metadata_["smooth_radius"] == 0.08 and res.model.metadata_["class_balance"] == 0.5
+    assert "smooth_radius" not in plain.model.metadata_
+    # rare classes weigh more: the railing's recall does not drop
+    assert res.metrics["per_class"]["railing"]["recall"] >= plain.metrics["per_class"]["railing"]["recall"] - 0.02
+    assert res.metrics["accuracy"] > 0.9
+    path = tmp_path / "m.npz"
+    res.model.save(path)
+    model = load_model(path)
+    cloud = held[0]
+    # the model's own radius is the default; smooth=False still turns it off
+    own = classify_cloud(cloud, model)
+    explicit = classify_cloud(cloud, model, smooth=True, smooth_radius=0.08)
+    off = classify_cloud(cloud, model, smooth=False)
+    np.testing.assert_array_equal(own.labels, explicit.labels)
+    assert (own.labels != off.labels).any()
+    truth = cloud.attributes["label"]
+    assert evaluate(truth, own.labels)["accuracy"] == pytest.approx(res.metrics["accuracy"], abs=1e-9)
+    with pytest.raises(ParameterError, match="'class_balance'"):
+        train_model(scenes, class_balance=2.0, **kw)
+    with pytest.raises(ParameterError, match="'smooth_radius'"):
+        train_model(scenes, smooth_radius=0.0, **kw)

@@ -101,6 +101,10 @@ def _reference_features(xyz, i, r):
         "eigenentropy": -np.sum(e * np.log(e)), "surface_variation": e[2],
         "verticality": 1 - abs(n[2]), "direction_z": abs(vec[2, 2]),
         "density": len(nb) / (4 / 3 * math.pi * r**3),
+        # offsets from the query, the flags' tolerance is the default 0.02 m
+        "centroid_dz": np.mean(nb[:, 2] - xyz[i, 2]) / r,
+        "above_fraction": np.mean(nb[:, 2] - xyz[i, 2] > 0.02),
+        "below_fraction": np.mean(nb[:, 2] - xyz[i, 2] < -0.02),
     }
 
 
@@ -136,7 +140,7 @@ def _room(rng, n=60000, w=4.0, d=3.0, h=2.5):
     return xyz + rng.normal(scale=0.002, size=xyz.shape), labels
 
 
-@pytest.mark.parametrize("orient", ["space", "column", "cloud"])
+@pytest.mark.parametrize("orient", ["space", "open", "column", "cloud"])
 def test_normals_point_away_from_the_barycenter_and_heights(orient):
     xyz, lab = _room(np.random.default_rng(1))
     t = compute_features(PointCloud(xyz), radii=(0.1,), orient=orient)
@@ -258,3 +262,67 @@ def test_parameters_are_validated():
         compute_features(cloud, k=1)
     empty = compute_features(PointCloud(np.zeros((0, 3))))
     assert empty.values.shape == (0, len(feature_names()))
+
+
+def test_side_features_tell_floor_from_ceiling_beside_a_wall():
+    # beside a wall, the rest of the room lies above a floor and below a ceiling,
+    # whichever way the normals were oriented
+    xyz, lab = _room(np.random.default_rng(3))
+    # fine representatives, so none near the corner mixes floor and wall points
+    t = compute_features(PointCloud(xyz), radii=(0.5,), voxel_size=0.02)
+    near = (xyz[:, 0] > 0.1) & (xyz[:, 0] < 0.3) & (xyz[:, 1] > 1.0) & (xyz[:, 1] < 2.0)
+    mid = (np.abs(xyz[:, 0] - 2.0) < 0.3) & (np.abs(xyz[:, 1] - 1.5) < 0.3)
+    dz, up, down = (t.column(f + "_r500mm") for f in ("centroid_dz", "above_fraction", "below_fraction"))
+    f, c = near & (lab == 33), near & (lab == 22)
+    assert np.median(dz[f]) > 0.1 and np.median(dz[c]) < -0.1
+    assert np.median(up[f]) > 0.2 and np.max(down[f]) < 0.05
+    assert np.median(down[c]) > 0.2 and np.max(up[c]) < 0.05
+    # in the middle of the floor nothing lies within 0.5 m above or below
+    assert np.max(np.abs(dz[mid & (lab == 33)])) < 0.05 and np.max(up[mid & (lab == 33)]) == 0
+
+
+def test_open_orientation_keeps_an_upper_floor_without_underside_a_floor():
+    # an upper floor (z = 3) scanned only from above, its room's ceiling at 5.6,
+    # and the ground floor (z = 0) seen just beside it through an opening: the
+    # coarse columns reach down to the ground floor, so "space" puts the upper
+    # floor's free space below it; "open" knows nothing lies under it
+    rng = np.random.default_rng(8)
+    n = 40000
+    upper = np.c_[rng.random((n, 2)) * [3.0, 3.0], np.full(n, 3.0)]
+    ground = np.c_[rng.random((n // 3, 2)) * [1.0, 3.0] + [3.05, 0.0], np.zeros(n // 3)]
+    ceiling = np.c_[rng.random((n, 2)) * [3.0, 3.0], np.full(n, 5.6)]
+    xyz = np.concatenate([upper, ground, ceiling]) + rng.normal(scale=0.002, size=(n + n // 3 + n, 3))
+    edge = np.arange(len(xyz)) < n
+    edge &= (xyz[:, 0] > 2.6) & (xyz[:, 0] < 2.9) & (xyz[:, 1] > 0.5) & (xyz[:, 1] < 2.5)
+    nz_open = compute_features(PointCloud(xyz), radii=(0.1,), orient="open").column("normal_z_r100mm")
+    nz_space = compute_features(PointCloud(xyz), radii=(0.1,), orient="space").column("normal_z_r100mm")
+    assert np.median(nz_open[edge]) < -0.99
+    assert np.median(nz_space[edge]) > 0.99  # what "open" fixes
+    inner = (np.arange(len(xyz)) < n) & (xyz[:, 0] < 2.0) & (xyz[:, 0] > 0.5)
+    assert np.median(nz_open[inner]) < -0.99
+
+
+def test_coarse_radius_describes_wide_scales_at_their_level():
+    xyz, _ = _room(np.random.default_rng(4), n=50000)
+    kw = {"radii": (0.1, 0.5), "features": ("planarity", "verticality", "centroid_dz", "height_above_floor")}
+    fine = compute_voxel_features(PointCloud(xyz), **kw)
+    coarse = compute_voxel_features(PointCloud(xyz), coarse_radius=0.5, **kw)
+    assert coarse.features.names == fine.features.names and coarse.config["coarse_radius"] == 0.5
+    assert "coarse_radius" not in fine.config  # older models' settings stay as they were
+    names = coarse.features.names
+    # the small scale is untouched; the wide one is constant within each of its voxels
+    small = [j for j, nm in enumerate(names) if nm.endswith("_r100mm") or "_r" not in nm]
+    np.testing.assert_array_equal(coarse.features.values[:, small], fine.features.values[:, small])
+    lv = voxelize(coarse.points, 0.5 / 4, origin=np.zeros(3))
+    for nm in ("planarity_r500mm", "centroid_dz_r500mm"):
+        v = coarse.features.column(nm)
+        hi = np.full(len(lv.centroids), -np.inf)
+        lo = np.full(len(lv.centroids), np.inf)
+        np.maximum.at(hi, lv.inverse, v)
+        np.minimum.at(lo, lv.inverse, v)
+        assert np.all(hi == lo), nm
+    # and it describes the same geometry as every representative's own neighbourhood
+    for nm in ("planarity_r500mm", "verticality_r500mm"):
+        assert np.median(np.abs(fine.features.column(nm) - coarse.features.column(nm))) < 0.1, nm
+    with pytest.raises(ParameterError, match="'coarse_radius'"):
+        compute_features(PointCloud(xyz), coarse_radius=-1.0)

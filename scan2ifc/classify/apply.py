@@ -53,8 +53,8 @@ def classify_cloud(
     model: PointClassifier | str | Path | None = None,
     *,
     voxel_size: float | None = None,
-    smooth: bool = False,
-    smooth_radius: float = 0.1,
+    smooth: bool | None = None,
+    smooth_radius: float | None = None,
     proba: bool = False,
 ) -> Classification:
     """Label every point of ``cloud`` with a class code.
@@ -70,10 +70,13 @@ def classify_cloud(
     voxel_size : float or None, metres
         Override the model's base voxel size (coarser is faster, finer is
         sharper); None keeps the model's setting.
-    smooth : bool
+    smooth : bool or None
         Average the class probabilities over ``smooth_radius`` before taking
-        the most likely class (removes isolated wrong labels).
-    smooth_radius : float, metres
+        the most likely class (removes isolated wrong labels). None: as the
+        model was scored, i.e. smoothed when its header holds a
+        ``smooth_radius`` (``train_model(smooth_radius=...)``), else not.
+    smooth_radius : float or None, metres
+        None: the model's ``smooth_radius``, else 0.1.
     proba : bool
         Also return the per-point class probabilities (n, c) float32.
 
@@ -88,13 +91,18 @@ def classify_cloud(
         The model's features cannot be reproduced (names do not match).
     """
     check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
-    check_param(smooth_radius > 0, "smooth_radius", "classify_cloud", "a float in (0, inf)", smooth_radius)
+    check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "classify_cloud", "None or a float in (0, inf)", smooth_radius)
     if model is None:
         model = load_default_model()
     elif isinstance(model, (str, Path)):
         model = load_model(model)
     if not hasattr(model, "ensemble_"):
         raise ModelError("classify_cloud: the classifier is not fitted")
+    own = (getattr(model, "metadata_", None) or {}).get("smooth_radius")
+    if smooth is None:
+        smooth = own is not None
+    if smooth_radius is None:
+        smooth_radius = float(own) if own else 0.1
     from ..features import compute_voxel_features
 
     cfg = model_feature_config(model)
@@ -131,7 +139,8 @@ def _smooth(points, p, radius):
 
 
 def classify_file(scan, output, *, model=None, proba: bool = False, voxel_size: float | None = None,
-                  smooth: bool = False, smooth_radius: float = 0.1, read_options: dict | None = None) -> Classification:
+                  smooth: bool | None = None, smooth_radius: float | None = None,
+                  read_options: dict | None = None) -> Classification:
     """Read ``scan``, classify it and write it to ``output`` with an integer ``label`` field.
 
     A ``label`` field already in the scan is kept as ``label_input``; with

@@ -83,6 +83,7 @@ class LabelledScene:
     point_labels: np.ndarray
     inverse: np.ndarray | None
     config: dict = field(default_factory=dict)
+    points: np.ndarray | None = None  # (m, 3) the representatives (for smoothing)
 
 
 def majority_labels(inverse: np.ndarray | None, labels: np.ndarray, m: int) -> np.ndarray:
@@ -122,7 +123,7 @@ def prepare_scene(source, *, label_field: str = "label", label_map: dict | None 
     labels = map_labels(np.asarray(cloud.attributes[label_field]).reshape(-1), label_map)
     vf = compute_voxel_features(cloud, **(feature_config or {}))
     rep = majority_labels(vf.inverse, labels, len(vf.points))
-    return LabelledScene(name, vf.features, rep, labels, vf.inverse, vf.config)
+    return LabelledScene(name, vf.features, rep, labels, vf.inverse, vf.config, vf.points)
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +158,10 @@ def train_model(
     max_depth: int | None = 20,
     min_samples_leaf: int = 3,
     class_weight: str | None = None,
+    class_balance: float = 0.0,
+    point_weight: float = 0.0,
     max_train_rows: int | None = 600_000,
+    smooth_radius: float | None = None,
     feature_config: dict | None = None,
     random_state: int = 0,
     n_jobs: int | None = None,
@@ -183,8 +187,23 @@ def train_model(
         Explicit held-out scenes (then every ``sources`` scene is trained on).
     estimator, n_estimators, max_depth, min_samples_leaf, class_weight, n_jobs
         See :class:`PointClassifier`.
+    class_balance : float in [0, 1]
+        Weight every training row by its class's share to the power
+        ``-class_balance``: 0 leaves the classes as they come, 1 weighs them
+        all alike (as ``class_weight="balanced"``), 0.5 is in between (rare
+        classes such as railing count more without swamping the walls).
+    point_weight : float in [0, 1]
+        Weight every representative by its number of original points to this
+        power: 0 counts every representative once, 1 counts points (what the
+        per-point evaluation scores).
     max_train_rows : int or None
         Random subsample of the training representatives (bounds time and model size).
+    smooth_radius : float or None, metres
+        Score the held-out data with the class probabilities averaged over
+        this radius (:func:`~scan2ifc.classify.smooth.smooth_probabilities`)
+        and store it in the model, so that
+        :func:`~scan2ifc.classify.classify_cloud` smooths the same way. None:
+        no smoothing.
     feature_config : dict or None
         Keyword arguments of :func:`~scan2ifc.features.compute_features`.
     random_state : int
@@ -201,6 +220,9 @@ def train_model(
     t0 = time.perf_counter()
     check_param(split in ("scene", "points"), "split", "train_model", "'scene' or 'points'", split)
     check_param(0 < test_size < 1, "test_size", "train_model", "a float in (0, 1)", test_size)
+    check_param(0 <= class_balance <= 1, "class_balance", "train_model", "a float in [0, 1]", class_balance)
+    check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "train_model", "None or a float in (0, inf)", smooth_radius)
+    check_param(0 <= point_weight <= 1, "point_weight", "train_model", "a float in [0, 1]", point_weight)
     if isinstance(label_map, str):
         label_map = parse_label_map(label_map)
     rng = np.random.default_rng(random_state)
@@ -244,22 +266,43 @@ def train_model(
     y = np.concatenate([s.rep_labels[r] for s, r in train_rows])
     if len(np.unique(y)) < 2:
         raise ParameterError("the training scenes hold fewer than 2 labelled classes")
+    w = None
+    if point_weight > 0:
+        w = np.concatenate([(np.bincount(s.inverse, minlength=len(s.rep_labels))[r] if s.inverse is not None
+                             else np.ones(len(r))).astype(np.float64) ** point_weight for s, r in train_rows])
     keep = _subsample(len(y), max_train_rows, rng)
     X, y = X[keep], y[keep]
+    if w is not None:
+        w = w[keep]
+    if class_balance > 0:
+        _, inv, cnt = np.unique(y, return_inverse=True, return_counts=True)
+        cw = (cnt / cnt.sum()) ** -class_balance
+        w = cw[inv] if w is None else w * cw[inv]
+    if w is not None:
+        w = w * (len(w) / w.sum())  # mean 1: only the ratios between rows matter
     from ..types import FeatureTable
 
     model = PointClassifier(estimator, n_estimators=n_estimators, max_depth=max_depth,
                             min_samples_leaf=min_samples_leaf, class_weight=class_weight,
                             random_state=random_state, n_jobs=n_jobs)
     log.info("training %s on %d rows of %d features", estimator, len(y), X.shape[1])
-    model.fit(FeatureTable(X, names), y, feature_config=scenes[0].config, label_map=label_map or {},
+    model.fit(FeatureTable(X, names), y, sample_weight=w, feature_config=scenes[0].config, label_map=label_map or {},
               metadata={"train_scenes": [s.name for s in scenes], "test_scenes": [s.name for s, _ in test_parts],
-                        "split": split, "n_train_rows": int(len(y))})
+                        "split": split, "n_train_rows": int(len(y)), "class_balance": float(class_balance),
+                        "point_weight": float(point_weight)})
     del X
+    if smooth_radius is not None:
+        model.metadata_["smooth_radius"] = float(smooth_radius)
     # held-out evaluation, per original point
     yt, yp = [], []
     for s, rows in test_parts:
-        pred_rep = model.predict(s.features)
+        if smooth_radius is not None and s.points is not None:
+            from .smooth import smooth_probabilities
+
+            p = smooth_probabilities(s.points, model.predict_proba(s.features), smooth_radius)
+            pred_rep = model.classes_[np.argmax(p, axis=1)]
+        else:
+            pred_rep = model.predict(s.features)
         if s.inverse is None:
             pts = np.arange(len(s.point_labels)) if rows is None else rows
             t, p = s.point_labels[pts], pred_rep[pts]

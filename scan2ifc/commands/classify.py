@@ -14,7 +14,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--proba", action="store_true", help="also write every class probability (proba_<class>)")
     parser.add_argument("--voxel", type=float, dest="voxel_size", help="base voxel size in metres (default: the model's)")
-    parser.add_argument("--smooth", action="store_true", help="average class probabilities over 10 cm first")
+    smooth = parser.add_mutually_exclusive_group()
+    smooth.add_argument("--smooth", action="store_true", default=None,
+                        help="average class probabilities over the model's radius (10 cm if it has none) first")
+    smooth.add_argument("--no-smooth", action="store_false", dest="smooth",
+                        help="take each representative's own most probable class (default: as the model was scored)")
     add_read_arguments(parser)
 
 

@@ -15,7 +15,10 @@ nearest). With ``voxels_per_radius = v`` (default 4) the neighbours at scale
 Hackel et al. 2016), so a surface shows about ``pi v^2`` neighbours at every
 scale and the features do not depend on how densely it was scanned; the
 query points are the centroids of the finest voxels (``min(radii) / v``) and
-every original point gets the features of its voxel.
+every original point gets the features of its voxel. With ``coarse_radius``
+the scales of at least that radius are described once per voxel of their own
+pyramid level and copied to the representatives inside it (a 1 m scale changes
+little over 25 cm, and costs far less that way).
 
 Definitions
 -----------
@@ -44,7 +47,10 @@ normal_x/_y/_z       n oriented away from a reference point ("positive barycente
                      (``orient="space"``, default: right on every storey, where the
                      column's mid-height (``orient="column"``) falls near the slab
                      between two storeys and flips the upper floor and the lower
-                     ceiling), or the cloud's barycenter (``orient="cloud"``, the
+                     ceiling), the same but a surface with nothing scanned on one
+                     side keeps its free space on the other (``orient="open"``: an
+                     upper floor whose underside was never seen stays a floor), or
+                     the cloud's barycenter (``orient="cloud"``, the
                      thesis). normal_x and
                      normal_y depend on the scene's azimuth and are not in the
                      default selection.
@@ -60,6 +66,11 @@ plane_offset         |n . (c - p)| / r: distance of the point from the plane thr
                      a wall, a step's nosing)
 centroid_offset      |c - p| / r: how far off-centre the point is in its neighbourhood
                      (0 inside a surface, about 0.4 at a plane's edge)
+centroid_dz          (c_z - p_z) / r: signed height of the neighbourhood's centroid
+                     above the point, in radii (a wall's foot sees the wall above it)
+above_fraction       share of the neighbours more than ``flag_tolerance`` above /
+below_fraction       below the point: the graded floor/ceiling flags (walls standing
+                     on a floor, hanging below a ceiling), free of normal orientation
 height_above_floor   z - (robust lowest z of the 3 x 3 xy columns around the point)
 height_below_ceiling (robust highest z of those columns) - z
 gap_above, gap_below distance to the nearest horizontal-surface point above / below

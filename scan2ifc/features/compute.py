@@ -34,7 +34,7 @@ DEFAULT_RADII = (0.1, 0.25, 0.5)
 
 _FUNC = "compute_features"
 #: references the normals can be oriented away from (see the package docstring)
-ORIENTS = ("space", "column", "cloud")
+ORIENTS = ("space", "open", "column", "cloud")
 #: a representative is on a horizontal surface (for the gaps) when, at the
 #: smallest scale, its verticality is below this ...
 HORIZONTAL_VERTICALITY = 0.25
@@ -158,7 +158,7 @@ def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quant
     check_param(isinstance(column_size, (int, float)) and column_size > 0, "column_size", _FUNC, "a float in (0, inf)", column_size)
     check_param(isinstance(column_quantile, (int, float)) and 0 <= column_quantile < 0.5, "column_quantile", _FUNC, "a float in [0, 0.5)", column_quantile)
     check_param(isinstance(flag_tolerance, (int, float)) and flag_tolerance >= 0, "flag_tolerance", _FUNC, "a float in [0, inf)", flag_tolerance)
-    check_param(orient in ORIENTS, "orient", _FUNC, "'space', 'column' or 'cloud'", orient)
+    check_param(orient in ORIENTS, "orient", _FUNC, "'space', 'open', 'column' or 'cloud'", orient)
     unknown = [f for f in features if f not in ALL_FEATURES]
     check_param(not unknown and len(features) > 0, "features", _FUNC, f"a non-empty selection of {ALL_FEATURES}", tuple(features))
 
@@ -257,7 +257,7 @@ def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_col
         K.knn_kernel(L, LW, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a, aux, aux_cols)
 
 
-def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below):
+def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below, cap=None):
     """Re-orient the normals away from the middle of the free vertical space
     around each point (``orient="space"``), in place.
 
@@ -271,10 +271,21 @@ def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below)
     storey. The kernels oriented every normal so that ``n_z (z - ref_z) >= 0``;
     flipping where the new reference lies on the other side gives the same as
     orienting against the new reference directly.
+
+    With ``cap`` (``orient="open"``) a point with no horizontal surface at all
+    below it in its thin columns (``below == cap``) is the lowest surface there,
+    so it can only have been seen from above: its free space starts at the
+    point itself rather than at the 3 x 3 coarse columns' floor, which the
+    lower storey seen through a stairwell or past a slab edge pulls far below
+    an upper floor whose underside was never scanned (and the same, upside
+    down, for a point with nothing above it).
     """
     z64 = z.astype(np.float64)
     top = np.minimum(z64 + above, ceil_z)
     bottom = np.maximum(z64 - below, floor_z)
+    if cap is not None:
+        bottom = np.where(below >= cap, z64, bottom)
+        top = np.where(above >= cap, z64, top)
     d_new = z64 - 0.5 * (top + bottom)
     flip = (z64 - ref_z) * d_new < 0
     if not flip.any():
@@ -299,6 +310,7 @@ def compute_voxel_features(
     gap_column_size: float = 0.15,
     gap_tolerance: float = 0.05,
     gap_cap: float = 6.0,
+    coarse_radius: float | None = None,
     features=DEFAULT_FEATURES,
     chunk_size: int = 1_000_000,
 ) -> VoxelFeatures:
@@ -316,12 +328,16 @@ def compute_voxel_features(
     check_param(isinstance(gap_column_size, (int, float)) and gap_column_size > 0, "gap_column_size", _FUNC, "a float in (0, inf)", gap_column_size)
     check_param(isinstance(gap_tolerance, (int, float)) and gap_tolerance >= 0, "gap_tolerance", _FUNC, "a float in [0, inf)", gap_tolerance)
     check_param(isinstance(gap_cap, (int, float)) and gap_cap > 0, "gap_cap", _FUNC, "a float in (0, inf)", gap_cap)
+    check_param(coarse_radius is None or (isinstance(coarse_radius, (int, float)) and coarse_radius > 0),
+                "coarse_radius", _FUNC, "None or a float in (0, inf)", coarse_radius)
     config = dict(
         radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=float(column_size), column_quantile=float(column_quantile),
         flag_tolerance=float(flag_tolerance), orient=orient, gap_column_size=float(gap_column_size),
         gap_tolerance=float(gap_tolerance), gap_cap=float(gap_cap), features=features,
     )
+    if coarse_radius is not None:  # only when set, so older models' settings read the same
+        config["coarse_radius"] = float(coarse_radius)
     names = feature_names(radii, features)
     n = len(cloud)
     if n == 0:
@@ -351,7 +367,7 @@ def compute_voxel_features(
     m = len(B)
     out = np.zeros((m, len(names)), np.float32)
     floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
-    if orient in ("column", "space"):
+    if orient in ("column", "space", "open"):
         ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
     else:
         ref_z = np.full(m, B[:, 2].astype(np.float64).mean(), np.float32)
@@ -359,7 +375,7 @@ def compute_voxel_features(
     from ..progress import progress
 
     # "space" needs the gaps to find the free space around each point
-    want_gaps = "gap_above" in features or "gap_below" in features or orient == "space"
+    want_gaps = "gap_above" in features or "gap_below" in features or orient in ("space", "open")
     # the smallest scale's verticality and planarity tell which representatives
     # lie on horizontal surfaces (for the gap features)
     aux = np.zeros((m if want_gaps else 1, 2), np.float32)
@@ -373,13 +389,32 @@ def compute_voxel_features(
         if want_gaps and r == min(radii):
             aux_cols[SCALE_FEATURES.index("verticality")] = 0
             aux_cols[SCALE_FEATURES.index("planarity")] = 1
-        level, level_w = B, BW
+        level, level_w, level_inv = B, BW, None
         if voxels_per_radius is not None and r / voxels_per_radius > 1.001 * (base or 0.0):
             lv = voxelize(B, r / voxels_per_radius, origin=np.zeros(3))
-            level = lv.centroids
+            level, level_inv = lv.centroids, lv.inverse
             level_w = np.bincount(lv.inverse, weights=BW, minlength=len(level)).astype(np.float32)
             del lv
-        if k is None:
+        if coarse_radius is not None and r >= coarse_radius * 0.999 and level_inv is not None and aux_cols.max() < 0:
+            # a wide scale changes little between neighbouring representatives:
+            # describe the scale's own voxel centroids (about
+            # (r / v / base)^2 times fewer on a surface) and give every
+            # representative its voxel's row (its normal is oriented against
+            # the voxel's mean reference; the free-space flip below then acts
+            # per representative, which differs only within a voxel of the
+            # reference height, where the normals are horizontal anyway)
+            sel = cols >= 0
+            lcols = np.where(sel, np.cumsum(sel) - 1, -1).astype(np.int64)
+            lref = (np.bincount(level_inv, weights=ref_z.astype(np.float64) * BW, minlength=len(level))
+                    / np.maximum(level_w, 1e-12)).astype(np.float32)
+            lout = np.zeros((len(level), int(sel.sum())), np.float32)
+            if k is None:
+                _radius_scale(level, level_w, level, r, lref, flag_tolerance, lout, lcols, aux, aux_cols)
+            else:
+                _knn_scale(level, level_w, level, k, lref, flag_tolerance, lout, lcols, chunk_size, aux, aux_cols)
+            out[:, cols[sel]] = lout[level_inv]
+            del lout, lref
+        elif k is None:
             _radius_scale(level, level_w, B, r, ref_z, flag_tolerance, out, cols, aux, aux_cols)
         else:
             _knn_scale(level, level_w, B, k, ref_z, flag_tolerance, out, cols, chunk_size, aux, aux_cols)
@@ -393,8 +428,9 @@ def compute_voxel_features(
         surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY)
         del aux
         above, below = _column_gaps(B, surface, gap_column_size, gap_tolerance, gap_cap)
-        if orient == "space":
-            _reorient_to_free_space(out, names, B[:, 2], ref_z, floor_z, ceil_z, above, below)
+        if orient in ("space", "open"):
+            _reorient_to_free_space(out, names, B[:, 2], ref_z, floor_z, ceil_z, above, below,
+                                    cap=np.float32(gap_cap) if orient == "open" else None)
         if "gap_above" in features:
             out[:, col] = above
             col += 1
@@ -418,6 +454,7 @@ def compute_features(
     gap_column_size: float = 0.15,
     gap_tolerance: float = 0.05,
     gap_cap: float = 6.0,
+    coarse_radius: float | None = None,
     features=DEFAULT_FEATURES,
     chunk_size: int = 1_000_000,
 ) -> FeatureTable:
@@ -454,11 +491,21 @@ def compute_features(
         Thin columns for ``gap_above`` / ``gap_below``: side, the z band
         counted as the point's own surface, and the value where nothing lies
         above / below.
-    orient : "space", "column" or "cloud"
+    coarse_radius : float or None, metres
+        Scales with a radius of at least this are described at their own
+        pyramid level's voxel centroids (side ``r / voxels_per_radius``) and
+        every representative takes its voxel's values: a wide neighbourhood
+        hardly changes from one representative to the next, and describing
+        one centroid instead of many makes a 1 m scale nearly free. None:
+        every scale at every representative. Needs ``voxels_per_radius``.
+    orient : "space", "open", "column" or "cloud"
         Reference the normals are oriented away from: the middle of the free
         vertical space around the point, between the nearest horizontal
         surfaces above and below it (default: right on every storey of a
-        multi-storey scan), the mid-height of the point's xy column, or the
+        multi-storey scan); the same, except that a point with no horizontal
+        surface below (above) it in its thin columns has its free space above
+        (below) it (``"open"``: an upper floor whose underside was never
+        scanned stays a floor); the mid-height of the point's xy column; or the
         cloud's barycenter (the thesis).
     features : sequence of str
         Which features to compute (names of :data:`ALL_FEATURES`).
@@ -484,5 +531,5 @@ def compute_features(
         cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=column_size, column_quantile=column_quantile, flag_tolerance=flag_tolerance,
         orient=orient, gap_column_size=gap_column_size, gap_tolerance=gap_tolerance, gap_cap=gap_cap,
-        features=features, chunk_size=chunk_size,
+        coarse_radius=coarse_radius, features=features, chunk_size=chunk_size,
     ).per_point()
