@@ -45,3 +45,16 @@ def test_nan_goes_right_in_both_kernels():
     ens = forest.from_sklearn(RandomForestClassifier(n_estimators=3, random_state=0, bootstrap=False).fit(X, y))
     q = np.array([[np.nan]], np.float32)
     assert forest.predict_classes(ens, q)[0] == 1 and np.argmax(forest.predict_proba(ens, q)[0]) == 1
+
+
+def test_votes_estimate_the_probabilities():
+    X, y = _noisy_classes(4000, 2)
+    ens = forest.from_sklearn(RandomForestClassifier(n_estimators=16, max_depth=10, random_state=0).fit(X, y))
+    Xt, _ = _noisy_classes(2000, 3)
+    p = forest.predict_proba(ens, Xt)
+    idx, share = forest.predict_classes(ens, Xt, votes=True)
+    assert np.allclose(share.sum(axis=1), 1.0, atol=1e-5)
+    assert np.array_equal(np.argmax(share, axis=1), idx)
+    # a row stops after at least half the trees, so its shares stay near the full vote
+    assert np.abs(share - p).max() < 0.5 and np.abs(share - p).mean() < 0.05
+    assert np.array_equal(forest.predict_classes(ens, Xt), idx)

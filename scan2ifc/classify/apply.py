@@ -56,6 +56,7 @@ def classify_cloud(
     smooth: bool | None = None,
     smooth_radius: float | None = None,
     proba: bool = False,
+    exact_votes: bool = False,
 ) -> Classification:
     """Label every point of ``cloud`` with a class code.
 
@@ -79,6 +80,9 @@ def classify_cloud(
         None: the model's ``smooth_radius``, else 0.1.
     proba : bool
         Also return the per-point class probabilities (n, c) float32.
+    exact_votes : bool
+        Smooth every tree's vote (slower); by default a representative whose
+        winner is settled early stops there and its votes so far are smoothed.
 
     Returns
     -------
@@ -116,7 +120,13 @@ def classify_cloud(
         raise ModelError(feature_mismatch(model.feature_names_in_, vf.features.names))
     classes = tuple(int(c) for c in model.classes_)
     if smooth or proba:
-        p = model.predict_proba(vf.features)
+        if proba or exact_votes:
+            p = model.predict_proba(vf.features)
+        else:
+            # the walk stops once a representative's winner is settled, and its votes
+            # so far estimate its probabilities; the unsettled ones, whose labels
+            # smoothing is there to decide, walk every tree
+            _, p = model.predict_votes(vf.features)
         if smooth:
             p = _smooth(vf.points, p, smooth_radius)
         lab = model.classes_[np.argmax(p, axis=1)] if len(p) else np.zeros(0, np.uint8)

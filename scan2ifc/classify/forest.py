@@ -260,7 +260,7 @@ def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out):
+def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
     # As _predict for an averaging ensemble, but a row leaves the walk as soon as
     # its most probable class is settled: each tree adds at most 1 to a class,
     # so when the leader is ahead of the runner-up by more than the trees left,
@@ -276,6 +276,7 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out):
         i0 = b * block
         i1 = min(n, i0 + block)
         acc = np.zeros((i1 - i0, c))
+        walked = np.full(i1 - i0, nt)
         active = np.arange(i0, i1)
         na = i1 - i0
         cur = np.empty(group, np.int32)
@@ -316,6 +317,8 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out):
                     if best - second <= left + 1e-6:
                         active[keep] = active[a]
                         keep += 1
+                    else:
+                        walked[r] = t + 1
                 na = keep
                 if na == 0:
                     break
@@ -325,27 +328,37 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out):
                 if acc[i - i0, j] > acc[i - i0, best]:
                     best = j
             out[i] = best
+            for j in range(c):
+                votes[i, j] = acc[i - i0, j] / walked[i - i0]
 
 
-def predict_classes(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000) -> np.ndarray:
+def predict_classes(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000, *, votes: bool = False):
     """Column index (n,) int64 of the most probable class of each float32 row of ``X``.
 
     The same as ``argmax(predict_proba(ens, X), axis=1)`` (first column on
     ties; a near tie may fall the other way, the probabilities being summed in
     another order), faster for an averaging ensemble, whose walk stops early
     once the winner is settled.
+
+    With ``votes=True`` also returns (n, c) float32 class shares over the trees
+    each row walked: the probabilities where the winner was not clear (every
+    tree walked), an estimate from at least half the trees where it was. Good
+    for smoothing, whose outcome turns on the unclear rows.
     """
     X = np.ascontiguousarray(X, dtype=np.float32)
     if ens.kind != "mean":
-        return np.argmax(predict_proba(ens, X, chunk_size), axis=1)
+        p = predict_proba(ens, X, chunk_size)
+        return (np.argmax(p, axis=1), p) if votes else np.argmax(p, axis=1)
     if X.ndim != 2 or X.shape[1] != ens.n_features:
         raise ModelError(f"the model expects {ens.n_features} feature columns, got {X.shape[1] if X.ndim == 2 else X.shape}")
     out = np.empty(len(X), np.int64)
+    share = np.empty((len(X) if votes else min(len(X), chunk_size), ens.n_classes), np.float32)
     nodes = ens.packed_nodes
     for a in range(0, len(X), chunk_size):
         b = min(a + chunk_size, len(X))
-        _predict_classes(X[a:b], nodes, nodes.view(np.float32), ens.roots, ens.leaf_values, out[a:b])
-    return out
+        _predict_classes(X[a:b], nodes, nodes.view(np.float32), ens.roots, ens.leaf_values, out[a:b],
+                         share[a:b] if votes else share[: b - a])
+    return (out, share) if votes else out
 
 
 def predict_proba(ens: TreeEnsemble, X: np.ndarray, chunk_size: int = 1_000_000) -> np.ndarray:

@@ -236,6 +236,17 @@ class PointClassifier:
         X = self._check(features, "predict_proba")
         return forest.predict_proba(self.ensemble_, X)
 
+    def predict_votes(self, features: FeatureTable) -> tuple[np.ndarray, np.ndarray]:
+        """Class codes (n,) uint8 and class shares (n, c) float32 of the trees each row walked.
+
+        The walk of a row stops once its winner is settled (see
+        :func:`~scan2ifc.classify.forest.predict_classes`), so the shares equal
+        :meth:`predict_proba` where the winner is unclear and estimate it elsewhere.
+        """
+        X = self._check(features, "predict_votes")
+        idx, share = forest.predict_classes(self.ensemble_, X, votes=True)
+        return self.classes_[idx], share
+
     def predict(self, features: FeatureTable) -> np.ndarray:
         """Class codes, (n,) uint8."""
         X = self._check(features, "predict")

@@ -299,7 +299,8 @@ def train_model(
         if smooth_radius is not None and s.points is not None:
             from .smooth import smooth_probabilities
 
-            p = smooth_probabilities(s.points, model.predict_proba(s.features), smooth_radius)
+            # (the votes classify_cloud smooths, so these metrics are what it gives)
+            p = smooth_probabilities(s.points, model.predict_votes(s.features)[1], smooth_radius)
             pred_rep = model.classes_[np.argmax(p, axis=1)]
         else:
             pred_rep = model.predict(s.features)
