@@ -101,8 +101,10 @@ def feature_reach(model) -> float:
     """How far (m, in plan) a point's features look: the overlap a tile needs.
 
     The largest neighbourhood radius (plus the coarser voxel grid it is
-    computed on), and the floor/ceiling and gap columns, whose 3 x 3 block
-    around a point reaches two column widths away.
+    computed on, twice when that scale is described at its own voxels and
+    copied to the representatives inside them), and the floor/ceiling and gap
+    columns, whose 3 x 3 block around a point reaches two column widths away;
+    then the model's smoothing radius, over which neighbours' votes are averaged.
     """
     from .classify import model_feature_config
 
@@ -112,8 +114,12 @@ def feature_reach(model) -> float:
     vpr = cfg.get("voxels_per_radius")
     grid = rmax / float(vpr) if vpr else 0.0
     base = cfg.get("voxel_size") or (min(radii) / float(vpr) if vpr else 0.0)
+    coarse = cfg.get("coarse_radius")
+    if coarse is not None and rmax >= float(coarse) * 0.999:
+        grid *= 2.0
     columns = 2.0 * max(float(cfg.get("column_size", 0.5)), float(cfg.get("gap_column_size", 0.15)))
-    return max(rmax + grid, columns) + float(base)
+    smooth = float((getattr(model, "metadata_", None) or {}).get("smooth_radius") or 0.0)
+    return max(rmax + grid, columns) + float(base) + smooth
 
 
 # --------------------------------------------------------------------------- sources

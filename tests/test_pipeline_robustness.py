@@ -80,7 +80,7 @@ def test_truncated_file_one_line_error_and_no_output(tmp_path, capsys):
 def test_big_scan_goes_through_the_tiles(tmp_path):
     # tile_above set below the sample's size: the same staircase comes out of the tiled path
     scan = SAMPLES / "straight.laz"
-    cfg = {"pipeline": {"tile_above": 1000}, "tile": {"tile_size": 4.0, "overlap": 1.2}}
+    cfg = {"pipeline": {"tile_above": 1000}, "tile": {"tile_size": 4.0, "overlap": 1.7}}
     tiled = run_pipeline(scan, tmp_path / "t.ifc", config=cfg)
     whole = run_pipeline(scan, None)
     # only the tiled path splits the file into tiles and selects the stairwells

@@ -223,3 +223,53 @@ def test_sparse_scan_is_still_measured_step_by_step():
     found = extract_stairs(cloud)
     assert len(found) == 1
     _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.005, width_tol=0.01, pos_tol=0.015)
+
+
+def test_labels_wrong_near_the_landing_and_the_walls():
+    # a classifier's mistakes where the stair meets the building: half the
+    # landing and a scrap of a tread called floor, the treads' rims along the
+    # walls called wall, and the ceiling under the slab the stair arrives at
+    # (seen from below, a few centimetres under the top tread) called floor
+    cloud, truth = make_scene("half_turn", "left", risers=(8,), rotation_deg=35, seed=21)
+    rng = np.random.default_rng(21)
+    labels = cloud.labels.copy()
+    xyz = cloud.xyz
+    h, g, w = 0.17, 0.28, 1.0
+
+    def frame(f):
+        d = np.array(f.direction)
+        rel = xyz[:, :2] - np.array(f.start[:2])
+        return rel @ d, rel @ np.array([-d[1], d[0]]), xyz[:, 2] - f.start[2]
+
+    f0, f1 = truth.flights
+    s, t, z = frame(f0)
+    run = 7 * g
+    stair = labels == int(Label.STAIR)
+    on_landing = stair & (np.abs(z - 8 * h) < 0.01) & (s > run - 0.01)
+    labels[on_landing & (s > run + 0.5 * w)] = int(Label.FLOOR)
+    labels[stair & (np.abs(t + 0.5 * w) < 0.04) & (z < 8 * h - 0.01)] = int(Label.WALL)
+    s, t, z = frame(f1)
+    labels[stair & (np.abs(z - 4 * h) < 0.01) & (np.abs(s - 3.5 * g) < 0.06) & (np.abs(t) < 0.06)] = int(Label.FLOOR)
+    labels[stair & (np.abs(t + 0.5 * w) < 0.04) & (z > 0.01)] = int(Label.WALL)
+    ceiling = _rect_points(rng, f1, (run + 0.02, run + 1.5), (-0.5 * w - 0.6, 0.5 * w + 0.6), 8 * h - 0.22)
+    cloud = PointCloud(np.vstack([xyz, ceiling]), {"label": np.r_[labels, np.full(len(ceiling), int(Label.FLOOR))].astype(np.uint8)},
+                       offset=cloud.offset)
+    for regrow in (False, True):
+        found = extract_stairs(cloud, regrow=regrow)
+        assert len(found) == 1
+        assert found[0].stair_type == truth.stair_type
+        # (the rims called wall narrow the flight, and shift its centre line,
+        # unless they are regrown)
+        _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004, width_tol=0.03 if regrow else 0.06,
+                       pos_tol=0.01 if regrow else 0.03)
+
+
+def _rect_points(rng, flight, s_range, t_range, dz, density=2500.0):
+    """Points on a level rectangle in a flight's (run, across) frame, ``dz`` above its start."""
+    d = np.array(flight.direction)
+    n = np.array([-d[1], d[0]])
+    area = (s_range[1] - s_range[0]) * (t_range[1] - t_range[0])
+    k = int(area * density)
+    st = np.column_stack([rng.uniform(*s_range, k), rng.uniform(*t_range, k)])
+    xy = np.array(flight.start[:2]) + st[:, :1] * d + st[:, 1:] * n
+    return np.column_stack([xy, np.full(k, flight.start[2] + dz) + rng.normal(0, 0.002, k)])

@@ -8,6 +8,7 @@ from test_stairs_scenes import make_scene
 
 from scan2ifc.constants import Label
 from scan2ifc.stairs import extract_stairs, find_stair_instances, k_distance_eps
+from scan2ifc.stairs.instances import regrow_instance
 from scan2ifc.types import PointCloud
 
 
@@ -56,3 +57,39 @@ def test_two_stairs_are_both_measured():
 def test_no_stair_points_no_instance():
     cloud = PointCloud(np.zeros((10, 3)), {"label": np.full(10, int(Label.FLOOR), np.uint8)})
     assert find_stair_instances(cloud) == []
+
+
+def test_regrow_takes_back_the_tread_rims_called_wall_and_not_the_wall():
+    # a wall 1 cm beside the flight; the classifier called the treads' last
+    # 5 cm along it wall. Regrown, the rims are stair again and the wall stays wall
+    cloud, truth = make_scene("straight", risers=(8,), rotation_deg=30, railing=False, seed=4)
+    f = truth.flights[0]
+    d = np.array(f.direction)
+    n = np.array([-d[1], d[0]])
+    rng = np.random.default_rng(4)
+    k = 40000
+    s_w, z_w = rng.uniform(-1.0, 3.0, k), rng.uniform(0.0, 2.5, k)
+    wall_xy = np.array(f.start[:2]) + s_w[:, None] * d + (0.51 + rng.normal(0, 0.002, k))[:, None] * n
+    wall = np.column_stack([wall_xy, f.start[2] + z_w])
+    xyz = np.vstack([cloud.xyz, wall])
+    labels = np.r_[cloud.labels, np.full(k, int(Label.WALL))].astype(np.uint8)
+    t = (xyz[:, :2] - np.array(f.start[:2])) @ n
+    rel_z = xyz[:, 2] - f.start[2]
+    on_tread = np.abs(rel_z / 0.17 - np.round(rel_z / 0.17)) * 0.17 < 0.008
+    rim = (labels == int(Label.STAIR)) & (t > 0.45) & on_tread
+    labels[rim] = int(Label.WALL)
+    cloud = PointCloud(xyz, {"label": labels}, offset=cloud.offset)
+    inst = find_stair_instances(cloud)
+    assert len(inst) == 1
+    back = regrow_instance(cloud, labels, inst[0])
+    is_wall = np.r_[np.zeros(len(xyz) - k, bool), np.ones(k, bool)]
+    assert not is_wall[back].any()
+    # (the tread tops: not the foot of the riser face over each tread, nor the
+    # last centimetre by the wall, which have something standing over them)
+    sv = (xyz[:, :2] - np.array(f.start[:2])) @ d
+    top = rim & (np.abs(sv / 0.28 - np.round(sv / 0.28)) * 0.28 > 0.02) & (t < 0.49)
+    assert np.isin(np.flatnonzero(top), back).mean() > 0.9
+    # and the flight is as wide as it was built
+    found = extract_stairs(cloud, regrow=True)
+    assert len(found) == 1 and found[0].flights[0].risers == 8
+    assert abs(found[0].flights[0].width.value - 1.0) < 0.01

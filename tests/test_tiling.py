@@ -43,7 +43,7 @@ def runs(tmp_path_factory):
     try:
         tracemalloc.start()
         tiled_stairs, tiled = extract_stairs_tiled(
-            path, model, tile_size=TILE, overlap=1.1, buffer=1.5, units="m", level_sample=20_000, temp_dir=temp,
+            path, model, tile_size=TILE, overlap=1.7, buffer=1.5, units="m", level_sample=20_000, temp_dir=temp,
         )
         tiled_peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.reset_peak()
@@ -114,7 +114,7 @@ def test_temporary_files_removed(runs):
 
 def test_temporary_files_removed_on_error(runs, tmp_path):
     with pytest.raises(ParameterError, match="voxel_size"):
-        classify_tiled(runs["path"], runs["model"], tile_size=4.0, overlap=1.1, units="m",
+        classify_tiled(runs["path"], runs["model"], tile_size=4.0, overlap=1.7, units="m",
                        classify_options={"voxel_size": -1.0}, temp_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []
 
@@ -138,13 +138,14 @@ def test_parameters_are_checked(runs, kw, name):
 
 
 def test_feature_reach_of_default_model(runs):
-    # the 3 x 3 block of 0.5 m floor/ceiling columns reaches 1 m, the base voxel adds 2.5 cm
-    assert feature_reach(runs["model"]) == pytest.approx(1.025, abs=0.03)
+    # the 1 m scale looks 1 m from 0.25 m voxel centroids it copies to the representatives
+    # inside (+0.25 m twice), the base voxel adds 2.5 cm and the 7 cm smoothing its radius
+    assert feature_reach(runs["model"]) == pytest.approx(1.0 + 0.5 + 0.025 + 0.07, abs=0.01)
 
 
 def test_in_memory_cloud_is_tiled_like_a_file(runs):
     """A PointCloud source gives the same kept points as its file (units auto: metres)."""
     sub = runs["whole"].select(np.flatnonzero(runs["whole"].xyz[:, 0] < runs["whole"].xyz[:, 0].min() + 4.0))
-    got = classify_tiled(sub, runs["model"], tile_size=TILE, overlap=1.1, level=False)
+    got = classify_tiled(sub, runs["model"], tile_size=TILE, overlap=1.7, level=False)
     assert got.point_count == len(sub) and got.scale == 1.0
     assert len(got.cloud) <= len(sub)

@@ -196,6 +196,7 @@ def extract_stairs(
     min_cluster_points: int = 500,
     railing_gap: float = 1.2,
     merge_gap: float = 0.5,
+    regrow: bool = False,
     max_unlabelled_stairs: int = 3,
     voxel: float = 0.01,
     k_normals: int = 12,
@@ -224,9 +225,11 @@ def extract_stairs(
     With labels (the ``label`` attribute by default): the Stair and Railing
     points are split into instances (:func:`find_stair_instances` with ``eps``,
     ``min_points``, ``auto_eps``, ``min_cluster_points``, ``railing_gap``,
-    ``merge_gap``) and each is measured
-    with :func:`extract_stair`; an instance that cannot be measured is logged and
-    skipped. Without labels (a raw RGB-D frame): the cloud is levelled
+    ``merge_gap``), optionally regrown over its own walking surfaces
+    (``regrow``, :func:`regrow_instance`: the tread rims a classifier called
+    wall are stair again; off by default until the chain is robust to the
+    changed patches, see the note there) and measured with :func:`extract_stair`;
+    an instance that cannot be measured is logged and skipped. Without labels (a raw RGB-D frame): the cloud is levelled
     (``up_hint="auto"`` unless a vector is given: the floor is the big low plane)
     and up to ``max_unlabelled_stairs`` tread chains are measured among all points.
 
@@ -234,7 +237,7 @@ def extract_stairs(
     input's when it is level, see :func:`level_cloud`). The other keyword
     arguments are those of :func:`extract_stair`.
     """
-    from .instances import find_stair_instances
+    from .instances import find_stair_instances, regrow_instance
     from .level import level_cloud
 
     check_param(method in METHODS, "method", "extract_stairs", '"planes" or "thesis"', method)
@@ -285,9 +288,16 @@ def extract_stairs(
     )
     out = []
     for i, idx in enumerate(progress(instances, "extract stairs")):
+        lab = labels
+        if regrow and method == "planes":
+            extra = regrow_instance(cloud, labels, idx)
+            if len(extra):
+                lab = labels.copy()
+                lab[extra] = int(Label.STAIR)
+                idx = np.union1d(idx, extra)
         try:
             out.append(
-                extract_stair(cloud, labels, idx, method=method, thesis_cell=thesis_cell,
+                extract_stair(cloud, lab, idx, method=method, thesis_cell=thesis_cell,
                               thesis_group_gap=thesis_group_gap, name=f"stair {i + 1}", **settings)
             )
         except ExtractionError as exc:
@@ -374,19 +384,23 @@ class _Context:
         centimetres above it over most of its plan is the bottom of a slab. The
         patch above may be a floor: the ceiling under the storey slab the flight
         arrives at, which a classifier may take for stair, is no step (nobody
-        walks with a floor 35 cm over their head)."""
+        walks with a floor 35 cm over their head). A patch labelled floor is
+        judged the same way, but only under a slab (a floor or a landing-deep
+        plane): that ceiling is called floor as often as stair, while the floor
+        seen on under an open flight's treads is a floor."""
         out = []
         self.undersides: list[Patch] = []  # kept to tell open risers (tread plates) apart
         for p in patches:
             under = False
-            if not p.floor:
-                for q in patches:
-                    if q is p:
-                        continue
-                    dz = q.elevation - p.elevation
-                    if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
-                        under = True
-                        break
+            for q in patches:
+                if q is p:
+                    continue
+                if p.floor and not (q.floor or q.minor >= self.s["landing_min_depth"]):
+                    continue
+                dz = q.elevation - p.elevation
+                if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
+                    under = True
+                    break
             if under:
                 self.undersides.append(p)
             else:
@@ -574,15 +588,22 @@ class _Context:
         return self.raw[self._raw_order[shift + np.arange(total)], :2]
 
     # ---------------------------------------------------------------- chain
+    def _big(self, p: Patch) -> bool:
+        """Whether a patch is deeper than any tread (a landing or a floor): the
+        plane's own extent, whatever its points were labelled."""
+        # (a landing seen in part: much bigger and deeper than the treads)
+        return p.minor >= self.s["landing_min_depth"] or p.minor >= 1.5 * self._tread_minor
+
     def _kind(self, p: Patch) -> str:
         if p.floor and id(p) not in self._demoted:
             return "floor"
-        if p.minor >= self.s["landing_min_depth"]:
-            return "landing"
-        # a landing seen in part: much bigger and deeper than the treads
-        if p.minor >= 1.5 * self._tread_minor:
-            return "landing"
-        return "tread"
+        return "landing" if self._big(p) else "tread"
+
+    def _small_floor(self, p: Patch) -> bool:
+        """A floor-labelled patch no deeper than a tread: a classifier calls the
+        rim of a tread or a ceiling's edge floor as often as it sees a real
+        floor this small, so its label alone makes it no storey level."""
+        return p.floor and id(p) not in self._demoted and not self._big(p)
 
     def _chain(self, active: list[int]) -> list[int]:
         """Longest path (by node weight) through the patches, upward in elevation."""
@@ -592,7 +613,10 @@ class _Context:
         # strips weigh little, so the chain prefers real treads to more nodes)
         tread_areas = [P[i].area for i in active if self._kind(P[i]) == "tread" and P[i].support >= 30]
         ref_area = 0.5 * float(np.quantile(tread_areas, 0.75)) if tread_areas else 1.0
-        weight = {i: (1.0 if self._kind(P[i]) != "tread" else min(1.0, P[i].area / ref_area)) for i in active}
+        # (a floor-labelled scrap weighs by its area too: at full weight it would
+        # pull the chain off the tread it lies on)
+        weight = {i: (1.0 if self._kind(P[i]) != "tread" and not self._small_floor(P[i]) else min(1.0, P[i].area / ref_area))
+                  for i in active}
         max_dz = s["max_riser"] * (s["max_missing"] + 1)
         order = sorted(active, key=lambda i: P[i].elevation)
         best = {i: weight[i] for i in order}
@@ -686,14 +710,15 @@ class _Context:
 
     # ---------------------------------------------------------------- measure
     def _regular(self, path: list[int]) -> list[int]:
-        """Drop the tread patches that sit between steps: a stair rises by
+        """Drop the patches that sit between steps: a stair rises by
         whole risers, so a patch closer than 0.6 riser to its neighbour (a
-        stringer top, a soffit, a shelf) is the one of the two that fits the
-        grid of whole risers worse."""
+        stringer top, a soffit, a shelf, a scrap of ceiling taken for floor) is
+        the one of the two that fits the grid of whole risers worse."""
         P = self.patches
         path = list(path)
         for _ in range(len(path)):
-            gaps = np.diff([P[i].elevation for i in path])
+            z = np.array([P[i].elevation for i in path])
+            gaps = np.diff(z)
             h = self._typical_riser(gaps)
             if h is None:
                 return path
@@ -701,14 +726,21 @@ class _Context:
             if len(close) == 0:
                 return path
             j = int(close[0])
-            cands = [k for k in (j, j + 1) if 0 < k < len(path) - 1 and self._kind(P[path[k]]) == "tread"]
+            # (a landing or a floor too: a plane off the grid of whole risers is
+            # no landing, whatever its size or label; a ceiling seen from below
+            # is as big as one)
+            cands = [k for k in (j, j + 1) if 0 < k < len(path) - 1]
             if not cands:
                 return path
-            base = z[0]
+            # judged against the patches near the pair, not the chain's foot
+            # (over a dozen risers a millimetre's error in h adds up to a good
+            # part of the gap between the two), by the median over them: one
+            # of those may sit between steps too
+            refs = [z[r] for r in range(max(0, j - 3), min(len(z), j + 5)) if r not in (j, j + 1)] or [z[0]]
 
             def misfit(k):
-                r = (z[k] - base) / h
-                return (abs(r - round(r)), -P[path[k]].support)
+                r = np.array([(z[k] - zr) / h for zr in refs])
+                return (float(np.median(np.abs(r - np.round(r)))), -P[path[k]].support)
 
             drop = max(cands, key=misfit)
             log.debug("patch at %.3f m sits between steps: dropped", z[drop])

@@ -316,7 +316,10 @@ def _components(xyz, members, cell, min_points, min_area, is_floor) -> list[Patc
 
 
 def plan_gap(a: Patch, b: Patch, cell: float) -> float:
-    """Smallest plan distance between the occupied cells of two patches (metres, 0 if touching)."""
+    """Smallest plan distance between the occupied cells of two patches (metres,
+    0 if touching; infinite when one has no cells: a level inferred, not seen)."""
+    if len(a.cells) == 0 or len(b.cells) == 0:
+        return float("inf")
     ca = (_keys_ij(a.cells) + 0.5) * cell
     cb = (_keys_ij(b.cells) + 0.5) * cell
     tree = cKDTree(ca)

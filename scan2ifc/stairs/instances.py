@@ -16,7 +16,7 @@ import logging
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..constants import STAIR_LABELS
+from ..constants import STAIR_LABELS, Label
 from ..errors import check_param
 from ..types import PointCloud
 from .geometry import voxel_thin
@@ -61,8 +61,6 @@ def _dbscan(xyz: np.ndarray, eps: float, min_points: int, backend: str) -> np.nd
 
 def _attach_railings(centres, voxel_cluster, inverse, labels, gap) -> np.ndarray:
     """Cluster id per point, with railing-only clusters merged into the nearest stair cluster."""
-    from ..constants import Label
-
     point_cluster = voxel_cluster[inverse].copy()
     ids = [c for c in np.unique(voxel_cluster) if c >= 0]
     if len(ids) < 2:
@@ -192,4 +190,103 @@ def find_stair_instances(
             out.append(np.sort(members))
     out.sort(key=len, reverse=True)
     log.info("%d stair instance(s) from %d stair points", len(out), len(cand))
+    return out
+
+
+def regrow_instance(
+    cloud: PointCloud,
+    labels: np.ndarray,
+    index: np.ndarray,
+    *,
+    reach: float = 0.05,
+    band: float = 0.008,
+    clearance: float = 0.015,
+    headroom: tuple[float, float] = (0.03, 0.25),
+    cell: float = 0.1,
+    iterations: int = 3,
+    min_neighbours: int = 3,
+    stair_labels: tuple[int, ...] = tuple(int(v) for v in STAIR_LABELS),
+) -> np.ndarray:
+    """Points of other labels that lie on the instance's own walking surfaces.
+
+    A classifier errs most where a stair meets the building: the rims of the
+    treads along a wall come out wall (or clutter, column, unclassified).
+    Those points continue a horizontal surface of the staircase, so they are
+    found by geometry alone: a point is re-admitted when instance points lie
+    within ``reach`` in plan and ``band`` in elevation (the same plane), it is
+    inside the instance's plan footprint (grid of ``cell`` metres, one cell of
+    margin), and nothing stands over it within ``clearance`` in plan between
+    ``headroom`` above it (a wall, a riser face or a post rises there; a tread
+    is open to the air). Grown ``iterations`` times from the points admitted.
+
+    Used by ``extract_stairs(..., regrow=True)``. Not yet on by default: on a
+    10 M point half-turn stairwell the re-admitted points reshaped a patch of
+    the arrival floor into a tread-sized one, and the chain ran on over the
+    clutter above it (the chain's tolerance of long skips is the weak point).
+
+    Parameters
+    ----------
+    cloud : PointCloud
+    labels : (n,) class codes
+    index : (m,) int, the instance's points (an entry of :func:`find_stair_instances`)
+
+    Returns
+    -------
+    (k,) int64 sorted indices into ``cloud`` of the re-admitted points (not in ``index``).
+    """
+    index = np.asarray(index)
+    labels = np.asarray(labels)
+    if len(index) == 0:
+        return np.zeros(0, np.int64)
+    origin = cloud.xyz[index].min(axis=0)
+    seed_xyz = cloud.xyz[index] - origin
+    lo, hi = seed_xyz.min(axis=0) - reach * iterations, seed_xyz.max(axis=0) + reach * iterations
+    up = np.array([0.0, 0.0, headroom[1]])
+    box = np.flatnonzero(np.all((cloud.xyz >= origin + lo - up) & (cloud.xyz <= origin + hi + up), axis=1))
+    local = cloud.xyz[box] - origin
+    # (not the floor: a storey floor runs on level with the foot of the first
+    # riser and the arrival, and grown into, it would make a tread of its rim;
+    # floor-labelled scraps on a stair are judged by their extent later. Not
+    # the ceiling either: that label says the surface faces down, which no
+    # tread does, and a slab's underside may lie level with one)
+    c = np.flatnonzero(~np.isin(labels[box], tuple(stair_labels) + (int(Label.FLOOR), int(Label.CEILING))))
+    c = c[np.all((local[c] >= lo) & (local[c] <= hi), axis=1)]
+    if len(c) == 0:
+        return np.zeros(0, np.int64)
+
+    # the footprint: plan cells the instance occupies, one cell of margin
+    def keys(ij):
+        # (unique for the ring, whose cells are >= -1: the local origin is the seeds' minimum)
+        return (ij[:, 0] + 1) * (1 << 31) + (ij[:, 1] + 1)
+
+    ij = np.unique(np.floor(seed_xyz[:, :2] / cell).astype(np.int64), axis=0)
+    ring = np.unique(np.concatenate([keys(ij + [da, db]) for da in (-1, 0, 1) for db in (-1, 0, 1)]))
+    c = c[np.isin(keys(np.floor(local[c, :2] / cell).astype(np.int64)), ring)]
+    if len(c) == 0:
+        return np.zeros(0, np.int64)
+    # open to the air: no point over it (an ellipsoid standing for the column)
+    z_mid, z_half = 0.5 * (headroom[0] + headroom[1]), 0.5 * (headroom[1] - headroom[0])
+    squash = np.array([1.0, 1.0, clearance / z_half])
+    covered = cKDTree(local * squash).query_ball_point((local[c] + [0.0, 0.0, z_mid]) * squash, r=clearance,
+                                                       return_length=True) > 0
+    c = c[~covered]
+    if len(c) == 0:
+        return np.zeros(0, np.int64)
+    # the same plane: scale elevation so that a ball of radius reach is the (reach, band) cylinder
+    flat = np.array([1.0, 1.0, reach / band])
+    seeds = seed_xyz
+    admitted = np.zeros(len(c), bool)
+    for _ in range(iterations):
+        todo = np.flatnonzero(~admitted)
+        if len(todo) == 0:
+            break
+        counts = cKDTree(seeds * flat).query_ball_point(local[c[todo]] * flat, r=reach, return_length=True)
+        new = todo[counts >= min_neighbours]
+        if len(new) == 0:
+            break
+        admitted[new] = True
+        seeds = local[c[new]]
+    cand = box[c]
+    out = np.sort(cand[admitted])
+    log.debug("%d points of other labels re-admitted to the instance", len(out))
     return out
