@@ -7,7 +7,8 @@
 Scenes come from seeds no training scene uses (the training script draws
 10000+ and 90000+; these are 70000+), every stair type in turn. Prints overall
 accuracy, per-class scores and the stair F1 with Stair and Railing apart and
-together ("stair instance" points), with and without label smoothing; then the
+together ("stair instance" points), as the model classifies (with its own
+smoothing radius, if any) and unsmoothed; then the
 prediction speed of the compact forest against scikit-learn's own
 RandomForestClassifier predicting the same trees' kind of model on the same rows
 (both with one thread), and the end-to-end classify_cloud throughput.
@@ -97,7 +98,7 @@ def main() -> int:
         out = classify_cloud(c, model)
         t_cls += time.perf_counter() - t0
         n_cls += len(c)
-        sm = classify_cloud(c, model, smooth=True)
+        sm = classify_cloud(c, model, smooth=False)
         lab = c.attributes["label"]
         ok = lab > 0  # 0: the simulator's stray points, no class
         truth.append(lab[ok])
@@ -109,7 +110,9 @@ def main() -> int:
     m = evaluate(np.concatenate(truth), np.concatenate(pred), model.classes_)
     ms = evaluate(np.concatenate(truth), np.concatenate(pred_s), model.classes_)
     print("\n" + format_report(m))
-    for name, r in (("without smoothing", m), ("with smoothing (10 cm)", ms)):
+    radius = (model.metadata_ or {}).get("smooth_radius")
+    shipped = f"as the model classifies (smoothing {radius * 100:.0f} cm)" if radius else "as the model classifies (no smoothing)"
+    for name, r in ((shipped, m), ("smoothing off", ms)):
         print(f"\n{name}: overall accuracy {r['accuracy']:.4f}; F1 stair {r['per_class']['stair']['f1']:.4f}, "
               f"railing {r['per_class']['railing']['f1']:.4f}, stair+railing {r['stair_instance']['f1']:.4f}")
     print(f"\nclassify_cloud end to end (features + prediction): {n_cls / t_cls / 1e6:.2f} M points/s "
