@@ -371,10 +371,15 @@ def run_pipeline(
     return result
 
 
+def _without_labels(cloud: PointCloud) -> PointCloud:
+    if "label" not in cloud.attributes:
+        return cloud
+    return PointCloud(cloud.xyz, {k: v for k, v in cloud.attributes.items() if k != "label"}, cloud.offset, cloud.source)
+
+
 def _by_geometry(cloud: PointCloud, cfg) -> tuple:
     """Stairs found in the geometry alone; a label field the file carried is not ours and is ignored."""
-    bare = PointCloud(cloud.xyz, {k: v for k, v in cloud.attributes.items() if k != "label"}, cloud.offset, cloud.source)
-    return tuple(_stage("extract")(bare, None, **cfg["extract"]))
+    return tuple(_stage("extract")(_without_labels(cloud), None, **cfg["extract"]))
 
 
 def _declared_points(scan, read_options) -> int:
@@ -402,6 +407,9 @@ def _read_level_classify(scan, cfg, pipe, read_options, timings):
         else:
             cloud = _stage("read")(scan, **{**cfg["read"], **dict(read_options or {})})
     source = cloud.source or str(scan)
+    # a label field the file carries (a simulator's truth, another tool's classes) is not
+    # ours: levelling and extraction see the classifier's labels, or none
+    cloud = _without_labels(cloud)
     with timed("units", timings):
         cloud, scale = convert_units(cloud, pipe["units"])
 

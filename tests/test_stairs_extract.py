@@ -273,3 +273,30 @@ def _rect_points(rng, flight, s_range, t_range, dz, density=2500.0):
     st = np.column_stack([rng.uniform(*s_range, k), rng.uniform(*t_range, k)])
     xy = np.array(flight.start[:2]) + st[:, :1] * d + st[:, 1:] * n
     return np.column_stack([xy, np.full(k, flight.start[2] + dz) + rng.normal(0, 0.002, k)])
+
+
+def test_soffit_under_the_last_tread_and_the_slab_is_no_landing():
+    # open risers: the last tread's plate has its underside at the level of the
+    # soffit under the slab the flight arrives at, so the two read as one big
+    # downward face a riser's fraction under the top. Neither the tread nor the
+    # (partly seen) slab above covers most of it alone; together they do
+    cloud, truth = make_scene("half_turn", "left", risers=(8,), rotation_deg=35, seed=23)
+    rng = np.random.default_rng(23)
+    h, g, w = 0.17, 0.28, 1.0
+    f1 = truth.flights[1]
+    d = np.array(f1.direction)
+    rel = cloud.xyz[:, :2] - np.array(f1.start[:2])
+    s, t, z = rel @ d, rel @ np.array([-d[1], d[0]]), cloud.xyz[:, 2] - f1.start[2]
+    run = 7 * g
+    # the slab seen only near the stairwell's edge: beyond it the scanner saw nothing
+    unseen = (np.abs(z - 8 * h) < 0.01) & (s > run + 0.3) & (np.abs(t) < 0.5 * w + 0.3)
+    soffit = _rect_points(rng, f1, (6 * g + 0.01, run + 0.5), (-0.5 * w - 0.1, 0.5 * w + 0.1), 7 * h - 0.06, density=4000.0)
+    keep = ~unseen
+    cloud = PointCloud(np.vstack([cloud.xyz[keep], soffit]),
+                       {"label": np.r_[cloud.labels[keep], np.full(len(soffit), int(Label.STAIR))].astype(np.uint8)},
+                       offset=cloud.offset)
+    found = extract_stairs(cloud)
+    assert len(found) == 1
+    assert [f.risers for f in found[0].flights] == [8, 8]
+    assert abs(found[0].top_elevation.value - truth.top_elevation.value) < 0.005
+    _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004)

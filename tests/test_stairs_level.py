@@ -75,3 +75,8 @@ def test_camera_frame_is_told_from_a_station_whatever_the_frame_axes():
     assert not is_camera_frame(tls)
     far = PointCloud(frame.xyz + [2.5e6, 5.6e6, 300.0], offset=np.array([2.5e6, 5.6e6, 300.0]))
     assert not is_camera_frame(far)
+    # a whole building lying in front of the origin (a model's own coordinates) fills one
+    # cone too, but its lines of sight cross a front and a back wall: not one depth image
+    x = tls.xyz - tls.offset
+    beside = x - x.min(axis=0) + [2.0, -np.ptp(x[:, 1]) / 2, -1.0]
+    assert not is_camera_frame(PointCloud(beside))

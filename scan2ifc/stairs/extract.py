@@ -391,16 +391,19 @@ class _Context:
         out = []
         self.undersides: list[Patch] = []  # kept to tell open risers (tread plates) apart
         for p in patches:
-            under = False
+            # covered by the surfaces above taken together, not by one of them: a
+            # soffit that runs on under the last tread (a plate's underside at the
+            # landing soffit's level) has the tread over one part of it and the
+            # storey slab over the rest, and neither covers most of it alone
+            above = []
             for q in patches:
                 if q is p:
                     continue
                 if p.floor and not (q.floor or q.minor >= self.s["landing_min_depth"]):
                     continue
-                dz = q.elevation - p.elevation
-                if 0.015 < dz < 0.35 and plan_overlap(p, q) > 0.5:
-                    under = True
-                    break
+                if 0.015 < q.elevation - p.elevation < 0.35 and len(q.cells):
+                    above.append(q.cells)
+            under = bool(above) and len(p.cells) > 0 and float(np.isin(p.cells, np.concatenate(above)).mean()) > 0.5
             if under:
                 self.undersides.append(p)
             else:

@@ -120,19 +120,25 @@ def _refine_up_planes(xyz: np.ndarray, normals: np.ndarray, up: np.ndarray, *, v
 
 def _camera_frame(xyz_world: np.ndarray) -> bool:
     """Whether the points are a depth camera's frame in a sensor-centred system:
-    all in front of the origin (the camera) within a field of view, and near it.
+    all in front of the origin (the camera) within a field of view, near it,
+    and one surface per line of sight.
 
     Such a frame is often not gravity-aligned (the camera's axes, or a mount's),
     so its "z" cannot be trusted as up. The view axis is the mean viewing
     direction, not assumed to be z: exports differ (z forward in the camera
     convention, y forward in others). A view straight down is excluded, as a
     crop of a TLS scan below its scanner looks like one, and z is up there.
+    A building model or a merged scan that merely lies to one side of the
+    origin fills the same cone, but its lines of sight from the origin cross
+    several surfaces (a front wall and a back wall); a depth image has one
+    range per pixel, so only its depth edges show two.
     """
     r = np.linalg.norm(xyz_world, axis=1)
     ok = r > 0
     if ok.sum() < 30:
         return False
-    d = xyz_world[ok] / r[ok, None]
+    r = r[ok]
+    d = xyz_world[ok] / r[:, None]
     axis = d.mean(axis=0)
     if np.linalg.norm(axis) < 0.5:  # points all around the origin: a TLS station, not one view
         return False
@@ -140,8 +146,36 @@ def _camera_frame(xyz_world: np.ndarray) -> bool:
     if axis[2] < -0.9:
         return False
     # (half-angle 65 degrees: wider than the diagonal field of view of common depth cameras)
-    in_view = float(np.mean(d @ axis > np.cos(np.radians(65.0))))
-    return in_view >= 0.99 and float(np.median(r[ok])) < 15.0
+    w = d @ axis
+    if not (float(np.mean(w > np.cos(np.radians(65.0)))) >= 0.99 and float(np.median(r)) < 15.0):
+        return False
+    return _layered_share(d, r, w, axis) < 0.15
+
+
+def _layered_share(d, r, w, axis, per_bin: int = 16) -> float:
+    """Share of the lines of sight (small direction bins of about ``per_bin``
+    points) whose ranges spread over more than a quarter of their mean range:
+    the bins that see two surfaces, one behind the other."""
+    e1 = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    front = w > 0.2
+    d, r, w = d[front], r[front], w[front]
+    u, v = (d @ e1) / w, (d @ e2) / w  # the image plane at unit distance
+    ul, uh = np.percentile(u, [1, 99])
+    vl, vh = np.percentile(v, [1, 99])
+    cell = float(np.sqrt(max((uh - ul) * (vh - vl), 1e-12) / max(1.0, len(u) / per_bin)))
+    iu = np.floor((u - ul) / cell).astype(np.int64)
+    iv = np.floor((v - vl) / cell).astype(np.int64)
+    key = (iu - iu.min()) * (int(iv.max() - iv.min()) + 1) + (iv - iv.min())
+    order = np.argsort(key, kind="stable")
+    k, rr = key[order], r[order]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    count = np.diff(np.r_[starts, len(k)])
+    spread = np.maximum.reduceat(rr, starts) - np.minimum.reduceat(rr, starts)
+    mean = np.add.reduceat(rr, starts) / count
+    full = count >= 4
+    return float(np.mean((spread > 0.25 * mean)[full])) if full.any() else 1.0
 
 
 def is_camera_frame(cloud: PointCloud, max_points: int = 200_000, seed: int = 0) -> bool:
@@ -215,15 +249,18 @@ def estimate_up(
         Thinning before the normals (metres); the fit needs directions, not detail.
     """
     check_param(max_tilt > 0 and max_tilt < np.pi / 2, "max_tilt", "estimate_up", "a float in (0, pi/2)", max_tilt)
-    xyz = cloud.xyz - cloud.offset
+    # (the sample is drawn before the offset is taken off: on tens of millions
+    # of points the full-size temporaries cost more than the estimate itself)
+    xyz = cloud.xyz
     if labels is not None:
         labels = np.asarray(labels)
-        horizontal = np.isin(labels, _HORIZONTAL_LABELS)
-        if horizontal.sum() >= 100:
+        horizontal = np.flatnonzero(np.isin(labels, _HORIZONTAL_LABELS))
+        if len(horizontal) >= 100:
             xyz = xyz[horizontal]
     if len(xyz) > max_points:
         rng = np.random.default_rng(seed)
         xyz = xyz[rng.choice(len(xyz), max_points, replace=False)]
+    xyz = xyz - cloud.offset
     pts, _ = voxel_thin(xyz, voxel)
     if len(pts) < 30:
         return np.array([0.0, 0.0, 1.0])
@@ -232,7 +269,9 @@ def estimate_up(
     flat = flatness > 0.8
     pts, normals = pts[flat], normals[flat]
     sensor = -np.asarray(cloud.offset, float)
-    if isinstance(up_hint, str) and up_hint == "z" and _camera_frame(pts - sensor):
+    # (judged on the sample, not the thinned flat points: one surface per line of
+    # sight is a property of the whole depth image)
+    if isinstance(up_hint, str) and up_hint == "z" and _camera_frame(xyz - sensor):
         # an RGB-D frame in the camera's axes (z the optical axis): "z" cannot be meant
         log.info("the points lie in a camera's field of view: levelling on the floor instead of z")
         up_hint = "auto"
@@ -300,7 +339,8 @@ def level_cloud(
     rot = rotation_between(up, [0.0, 0.0, 1.0])
     log.info("levelling: up direction tilted %.3f degrees from z", np.degrees(tilt))
     local = (cloud.xyz - cloud.offset) @ rot.T
-    out = cloud.with_xyz(local + cloud.offset)
+    local += cloud.offset
+    out = cloud.with_xyz(local)
     if cloud.normals is not None:
         out = out.with_attributes(normals=(np.asarray(cloud.normals, float) @ rot.T).astype(cloud.normals.dtype))
     return out, rot
