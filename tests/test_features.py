@@ -326,3 +326,44 @@ def test_coarse_radius_describes_wide_scales_at_their_level():
         assert np.median(np.abs(fine.features.column(nm) - coarse.features.column(nm))) < 0.1, nm
     with pytest.raises(ParameterError, match="'coarse_radius'"):
         compute_features(PointCloud(xyz), coarse_radius=-1.0)
+
+
+def test_column_gaps_and_bounds_match_brute_force():
+    from scan2ifc.features.compute import _column_bounds, _column_gaps
+
+    rng = np.random.default_rng(7)
+    # a few stacked slabs and clutter in a 1.2 m square, float32 local coordinates
+    n = 3000
+    pts = np.c_[rng.random((n, 2)) * 1.2, rng.choice([0.0, 0.8, 2.5], n) + rng.normal(scale=0.3, size=n)].astype(np.float32)
+    surface = rng.random(n) < 0.4
+    size, tol, cap = 0.15, np.float32(0.05), np.float32(6.0)
+    above, below = _column_gaps(pts, surface, size, float(tol), float(cap))
+    c = np.floor(pts[:, :2].astype(np.float64) / size).astype(np.int64)
+    near = np.all(np.abs(c[:, None, :] - c[None, :, :]) <= 1, axis=2) & surface[None, :]
+    z = pts[:, 2]
+    d = z[None, :] - z[:, None]  # float32, as the kernel
+    up = np.where(near & (z[None, :] > z[:, None] + tol), d, cap).min(axis=1)
+    down = np.where(near & (z[None, :] < z[:, None] - tol), -d, cap).min(axis=1)
+    np.testing.assert_array_equal(above, up)
+    np.testing.assert_array_equal(below, down)
+    # robust floor / ceiling: the q and 1 - q order statistics of each 0.5 m column, then 3 x 3
+    q = 0.01
+    floor, ceil = _column_bounds(pts, 0.5, q)
+    cb = np.floor(pts[:, :2].astype(np.float64) / 0.5).astype(np.int64)
+    keys = cb[:, 0] * 1000 + cb[:, 1]
+    lo, hi = {}, {}
+    for k in np.unique(keys):
+        v = np.sort(z[keys == k])
+        kk = int(q * len(v))
+        lo[k], hi[k] = v[kk], v[len(v) - 1 - kk]
+    for i in range(0, n, 97):
+        nb = [k for k in lo if abs(k // 1000 - cb[i, 0]) <= 1 and abs(k % 1000 - cb[i, 1]) <= 1]
+        assert floor[i] == min(lo[k] for k in nb) and ceil[i] == max(hi[k] for k in nb)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_coordinates_are_refused(bad):
+    xyz = _plane(200)
+    xyz[17, 1] = bad
+    with pytest.raises(ParameterError, match="non-finite"):
+        compute_features(PointCloud(xyz))

@@ -85,13 +85,15 @@ def _eigvec(a00, a01, a02, a11, a12, a22, lam, tiny):
 
 
 @nb.njit(cache=True, fastmath=True)
-def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, ref_dz, out, row, cols, vals, aux, aux_cols):
+def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, radius, ref_dz, out, row, cols, vals, aux, aux_cols):
     """Write the descriptors of one neighbourhood into ``out[row, cols[j]]``.
 
     Moments are of the offsets ``d = p_neighbour - p_query`` (float64), which
     keeps the covariance well conditioned far from the origin. ``ref_dz`` is
     ``z_query - z_reference`` of the normal-orientation reference (the
-    barycenter), ``volume`` the neighbourhood volume for the density,
+    barycenter), ``volume`` the neighbourhood volume for the density and
+    ``radius`` that of the sphere of that volume (passed rather than taken
+    as a cube root of the volume: a ``pow`` per point is a measurable share),
     ``below`` / ``above`` the numbers of neighbours more than the flag
     tolerance below / above the query.
     ``cols[j] < 0`` skips descriptor ``j``; ``vals`` is (N_RAW,) float64 scratch;
@@ -151,15 +153,24 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
             vals[0] = (l1 - l2) * inv1
             vals[1] = (l2 - l3) * inv1
             vals[2] = l3 * inv1
-            vals[3] = (e1 * e2 * e3) ** (1.0 / 3.0)
             vals[4] = (l1 - l3) * inv1
+            # the entropy's logs also give the omnivariance's cube root
+            # (exp of the mean log), which saves a pow per point
             ent = 0.0
+            lsum = 0.0
             if e1 > 0.0:
-                ent -= e1 * math.log(e1)
+                lg = math.log(e1)
+                ent -= e1 * lg
+                lsum += lg
             if e2 > 0.0:
-                ent -= e2 * math.log(e2)
+                lg = math.log(e2)
+                ent -= e2 * lg
+                lsum += lg
             if e3 > 0.0:
-                ent -= e3 * math.log(e3)
+                lg = math.log(e3)
+                ent -= e3 * lg
+                lsum += lg
+                vals[3] = math.exp(lsum / 3.0)  # e1 >= e2 >= e3 > 0
             vals[5] = ent
             vals[6] = e3
             # principal direction (largest eigenvalue)
@@ -196,9 +207,9 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
             vals[10] = nz
             vals[11] = abs(uz)
             # how far the point lies off its neighbourhood's plane, and off its
-            # centroid, in units of the radius (volume = 4/3 pi r^3 gives r):
-            # a handrail in front of a wall, a nosing, a slab edge
-            r = (volume * 3.0 / (4.0 * math.pi)) ** (1.0 / 3.0)
+            # centroid, in units of the radius: a handrail in front of a
+            # wall, a nosing, a slab edge
+            r = radius
             vals[15] = abs(nx * mx + ny * my + nz * mz) / r
             vals[16] = math.sqrt(mx * mx + my * my + mz * mz) / r
             # signed height of the centroid above the point, in radii: which
@@ -215,7 +226,7 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols):
+def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols):
     """Descriptors of every query over its neighbours within ``radius``.
 
     Parameters
@@ -224,14 +235,20 @@ def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius
     W : (m,) float32, how many original points each neighbour stands for
     ukeys : (c,) int64 sorted unique cell keys of P; starts : (c + 1,) int64
         P[starts[i]:starts[i+1]] lie in cell ukeys[i]
+    rowstart : (ny * nz + 1,) int64, the first index into ``ukeys`` of every
+        x-row of cells (``iy + ny * iz``), or empty: search all of ``ukeys``
+        (a search within a row stays in cache; one over all cells does not)
     Q : (q, 3) float32 query points sorted by grid-cell key; qrows : (q,) int64
         the output row of each query
     qgroups : (g + 1,) int64 boundaries of equal-cell runs of Q; qkeys : (g,) their keys
-    nx, nxy : grid strides (cells are ``radius`` wide, the grid is padded by one cell)
+    nx, nxy : grid strides (cells are ``radius / sub`` wide, the grid is padded by ``sub`` cells)
     ref_z : (q,) float32 z of the orientation reference of each query (by output row)
     out : (q, k) float32 output; cols : (N_RAW,) int64 target column or -1
 
-    The queries of one cell share their candidates (the 27 cells around it),
+    The queries of one cell share their candidates (the ``(2 sub + 1)^3``
+    cells around it; smaller cells, ``sub`` = 2, hug the sphere closer but
+    are shared by fewer queries, and measured slower at 45 and at 225
+    neighbours per point),
     which are gathered once into contiguous buffers relative to the cell's
     first query; the distance test and the sums are then branch-free so the
     compiler vectorises them. float32 is enough there: offsets are below a
@@ -244,15 +261,23 @@ def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius
     ngroups = len(qgroups) - 1
     for g in nb.prange(ngroups):
         key = qkeys[g]
-        lo_idx = np.empty(9, np.int64)
-        hi_idx = np.empty(9, np.int64)
+        nrows = (2 * sub + 1) * (2 * sub + 1)
+        lo_idx = np.empty(nrows, np.int64)
+        hi_idx = np.empty(nrows, np.int64)
         t = 0
         total = 0
-        for dz in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                k0 = key + dy * nx + dz * nxy - 1
-                a = np.searchsorted(ukeys, k0)
-                b = np.searchsorted(ukeys, k0 + 2, side="right")
+        for dz in range(-sub, sub + 1):
+            for dy in range(-sub, sub + 1):
+                k0 = key + dy * nx + dz * nxy - sub
+                if len(rowstart) > 0:
+                    rr = k0 // nx  # the row: k0 is not at a row's end (padding)
+                    r0 = rowstart[rr]
+                    seg = ukeys[r0:rowstart[rr + 1]]
+                    a = r0 + np.searchsorted(seg, k0)
+                    b = r0 + np.searchsorted(seg, k0 + 2 * sub, side="right")
+                else:
+                    a = np.searchsorted(ukeys, k0)
+                    b = np.searchsorted(ukeys, k0 + 2 * sub, side="right")
                 lo_idx[t] = starts[a]
                 hi_idx[t] = starts[b]
                 total += starts[b] - starts[a]
@@ -266,7 +291,7 @@ def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius
         bz = np.empty(total, np.float32)
         bw = np.empty(total, np.float32)
         u = 0
-        for t in range(9):
+        for t in range(nrows):
             for j in range(lo_idx[t], hi_idx[t]):
                 bx[u] = P[j, 0] - ox
                 by[u] = P[j, 1] - oy
@@ -306,8 +331,39 @@ def radius_kernel(P, W, ukeys, starts, Q, qrows, qgroups, qkeys, nx, nxy, radius
                 below += w if dz_ < -tol else zero
                 above += w if dz_ > tol else zero
             row = qrows[qi]
-            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume,
+            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, radius,
                      np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals, aux, aux_cols)
+
+
+@nb.njit(cache=True)
+def bounds3(X):
+    """Per-axis minimum and maximum of ``X`` (n, 3) as float64, and whether
+    every coordinate is finite (one pass over the array)."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    finite = True
+    for i in range(X.shape[0]):
+        for c in range(3):
+            v = np.float64(X[i, c])
+            if v < lo[c]:
+                lo[c] = v
+            if v > hi[c]:
+                hi[c] = v
+            if not (v - v == 0.0):  # NaN or +-inf
+                finite = False
+    return lo, hi, finite
+
+
+@nb.njit(cache=True)
+def gather_local(xyz, order, origin):
+    """``(xyz[order] - origin).astype(float32)``, the subtraction in float64, without temporaries."""
+    n = len(order)
+    out = np.empty((n, 3), np.float32)
+    for i in range(n):
+        j = order[i]
+        for c in range(3):
+            out[i, c] = np.float64(xyz[j, c]) - origin[c]
+    return out
 
 
 @nb.njit(cache=True, parallel=True)
@@ -350,9 +406,9 @@ def knn_kernel(P, W, Q, nbr, dist, ref_z, flag_tol, out, cols, row0, aux, aux_co
                 below += 1.0
             if dz_ > flag_tol:
                 above += 1.0
-        rk = dist[i, dist.shape[1] - 1]
-        vol = 4.0 / 3.0 * math.pi * max(rk, 1e-6) ** 3
-        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, vol,
+        rk = max(dist[i, dist.shape[1] - 1], 1e-6)
+        vol = 4.0 / 3.0 * math.pi * rk**3
+        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, vol, rk,
                  qz - np.float64(ref_z[i]), out, row0 + i, cols, vals, aux, aux_cols)
 
 
@@ -429,20 +485,58 @@ def column_quantiles(z, order, bounds, q):
     """Robust low and high z of each column: the ``q`` and ``1 - q`` order statistics.
 
     ``order[bounds[i]:bounds[i+1]]`` indexes the points of column ``i``.
+    Only two order statistics are needed, so a selection (a min / max, or a
+    partition) replaces the full sort.
     """
     m = len(bounds) - 1
     lo = np.empty(m, np.float32)
     hi = np.empty(m, np.float32)
     for i in range(m):
         a, b = bounds[i], bounds[i + 1]
+        k = int(q * (b - a))
+        if k == 0:
+            vmin = z[order[a]]
+            vmax = vmin
+            for t in range(a + 1, b):
+                v = z[order[t]]
+                if v < vmin:
+                    vmin = v
+                if v > vmax:
+                    vmax = v
+            lo[i] = vmin
+            hi[i] = vmax
+            continue
         vals = np.empty(b - a, np.float32)
         for t in range(a, b):
             vals[t - a] = z[order[t]]
-        vals.sort()
-        k = int(q * (b - a))
+        vals = np.partition(vals, k)
         lo[i] = vals[k]
+        vals = np.partition(vals, b - a - 1 - k)
         hi[i] = vals[b - a - 1 - k]
     return lo, hi
+
+
+@nb.njit(cache=True)
+def column_keys(pts, inv):
+    """Key ``cx + nx * cy`` of every point's xy column of side ``1 / inv``
+    (float64 maths; the grid is padded by one column), and ``nx``, ``ny``."""
+    n = pts.shape[0]
+    cx = np.empty(n, np.int64)
+    cy = np.empty(n, np.int64)
+    mx = 0
+    my = 0
+    for i in range(n):
+        cx[i] = np.int64(math.floor(np.float64(pts[i, 0]) * inv)) + 1
+        cy[i] = np.int64(math.floor(np.float64(pts[i, 1]) * inv)) + 1
+        if i == 0 or cx[i] > mx:
+            mx = cx[i]
+        if i == 0 or cy[i] > my:
+            my = cy[i]
+    nx = mx + 2
+    ny = my + 2
+    for i in range(n):
+        cx[i] += nx * cy[i]
+    return cx, nx, ny
 
 
 @nb.njit(cache=True, inline="always")
@@ -480,15 +574,19 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
     in its xy column or the eight around it.
 
     ``order[bounds[i]:bounds[i+1]]`` are the points of column ``ukeys[i]``
-    (key ``cx + nx * cy``, the grid padded by one column) sorted by z; only
+    (key ``cx + nx * cy``, the grid padded by one column), in any order; only
     points with ``surface`` True count, and only beyond ``tol`` of the point's
     own z. Where none is found the gap is ``cap``.
+
+    A column's points are visited by increasing z, so the nearest surface
+    point above and below in each neighbouring column is tracked by pointers
+    that only move up (a merge rather than a search per point and column).
     """
     n = len(z)
     nc = len(bounds) - 1
     above = np.full(n, np.float32(cap))
     below = np.full(n, np.float32(cap))
-    # the surface points' z of every column, concatenated (each run sorted)
+    # the surface points' z of every column, concatenated, each run sorted
     hstart = np.zeros(nc + 1, np.int64)
     hz = np.empty(n, np.float32)
     k = 0
@@ -498,8 +596,12 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
             if surface[order[t]]:
                 hz[k] = z[order[t]]
                 k += 1
+        if k - hstart[i] > 1:
+            hz[hstart[i]:k] = np.sort(hz[hstart[i]:k])
     hstart[nc] = k
     nbr = np.empty(9, np.int64)
+    pa = np.empty(9, np.int64)
+    pb = np.empty(9, np.int64)
     for i in range(nc):
         key = ukeys[i]
         c = 0
@@ -509,20 +611,38 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
                 j = np.searchsorted(ukeys, kk)
                 if j < nc and ukeys[j] == kk and hstart[j + 1] > hstart[j]:
                     nbr[c] = j
+                    pa[c] = hstart[j]
+                    pb[c] = hstart[j]
                     c += 1
-        for t in range(bounds[i], bounds[i + 1]):
-            zi = z[order[t]]
+        a, b = bounds[i], bounds[i + 1]
+        if c == 0:
+            continue
+        pts = order[a:b]
+        zs = np.empty(b - a, np.float32)
+        for t in range(b - a):
+            zs[t] = z[pts[t]]
+        for t in np.argsort(zs):
+            p = pts[t]
+            zi = zs[t]
+            hi_z = zi + tol
+            lo_z = zi - tol
             best_a = cap
             best_b = cap
             for u in range(c):
                 j = nbr[u]
-                h = hz[hstart[j]:hstart[j + 1]]
-                q = np.searchsorted(h, zi + tol, side="right")
-                if q < len(h) and h[q] - zi < best_a:
-                    best_a = h[q] - zi
-                q = np.searchsorted(h, zi - tol, side="left") - 1
-                if q >= 0 and zi - h[q] < best_b:
-                    best_b = zi - h[q]
-            above[order[t]] = best_a
-            below[order[t]] = best_b
+                e = hstart[j + 1]
+                q = pa[u]
+                while q < e and hz[q] <= hi_z:  # first surface z > zi + tol
+                    q += 1
+                pa[u] = q
+                if q < e and hz[q] - zi < best_a:
+                    best_a = hz[q] - zi
+                q = pb[u]
+                while q < e and hz[q] < lo_z:  # then q - 1: last surface z < zi - tol
+                    q += 1
+                pb[u] = q
+                if q > hstart[j] and zi - hz[q - 1] < best_b:
+                    best_b = zi - hz[q - 1]
+            above[p] = best_a
+            below[p] = best_b
     return above, below

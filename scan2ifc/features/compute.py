@@ -92,7 +92,7 @@ def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
     xyz = np.asarray(xyz)
     n = len(xyz)
     if origin is None:
-        origin = xyz.min(axis=0).astype(np.float64) if n else np.zeros(3)
+        origin = _bounds(xyz)[0] if n else np.zeros(3)
     origin = np.asarray(origin, np.float64)
     if n == 0:
         return Voxels(np.zeros((0, 3), np.float32), np.zeros(0, np.int64), np.zeros(0, np.int64), origin)
@@ -107,7 +107,7 @@ def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
 
 def _cell_keys(xyz, origin, cell):
     """Morton keys of the cells of side ``cell`` (linear keys for huge extents)."""
-    ext = (xyz.max(axis=0).astype(np.float64) - origin) / cell
+    ext = (_bounds(xyz)[1] - origin) / cell
     if ext.max() < 2**21 - 2:
         return K.morton_keys(xyz, origin, 1.0 / cell)
     nx, ny = int(ext[0]) + 2, int(ext[1]) + 2
@@ -118,7 +118,7 @@ def _cell_keys(xyz, origin, cell):
 def spatial_order(xyz, cell, origin=None) -> np.ndarray:
     """Permutation that sorts points along a Morton curve over cells of side ``cell``."""
     if origin is None:
-        origin = xyz.min(axis=0).astype(np.float64)
+        origin = _bounds(xyz)[0]
     return np.argsort(_cell_keys(xyz, np.asarray(origin, np.float64), cell), kind="stable")
 
 
@@ -144,7 +144,8 @@ class VoxelFeatures:
         """The features of every input point (each gets its representative's row)."""
         if self.inverse is None:
             return self.features
-        return FeatureTable(self.features.values[self.inverse], self.features.names)
+        # np.take gathers rows faster than fancy indexing
+        return FeatureTable(np.take(self.features.values, self.inverse, axis=0), self.features.names)
 
 
 def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quantile, flag_tolerance, orient, features):
@@ -171,11 +172,7 @@ def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
     point's floor is the lowest of the nine columns around it and its ceiling
     the highest, which bridges floor hidden under a stair or furniture.
     """
-    inv = 1.0 / column_size
-    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64) + 1
-    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64) + 1
-    nx, ny = int(cx.max()) + 2, int(cy.max()) + 2
-    key = cx + nx * cy
+    key, nx, ny = K.column_keys(pts, 1.0 / column_size)
     order = np.argsort(key, kind="stable")
     bounds = K.run_bounds(key[order])
     lo, hi = K.column_quantiles(pts[:, 2], order, bounds, float(quantile))
@@ -204,21 +201,22 @@ def _column_gaps(pts: np.ndarray, surface: np.ndarray, column_size: float, tol: 
     """Empty height above and below every point up to the nearest horizontal
     surface point (``surface``) in its 3 x 3 block of thin xy columns; see the
     package docstring."""
-    inv = 1.0 / column_size
-    cx = np.floor(pts[:, 0].astype(np.float64) * inv).astype(np.int64) + 1
-    cy = np.floor(pts[:, 1].astype(np.float64) * inv).astype(np.int64) + 1
-    nx = int(cx.max()) + 2
-    key = cx + nx * cy
-    order = np.lexsort((pts[:, 2], key))
+    key, nx, _ = K.column_keys(pts, 1.0 / column_size)
+    # the kernel sorts each column by z itself (cheaper than a lexsort here)
+    order = np.argsort(key, kind="stable")
     bounds = K.run_bounds(key[order])
     ukeys = key[order[bounds[:-1]]]
     return K.column_gaps(pts[:, 2], order, bounds, ukeys, nx, surface, np.float32(tol), np.float32(cap))
 
 
 def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
-    inv = 1.0 / radius
-    ext = np.maximum(L.max(axis=0), Q.max(axis=0)).astype(np.float64) * inv
-    nx, ny = int(ext[0]) + 3, int(ext[1]) + 3
+    # one cell per radius: with half-radius cells the candidates hug the
+    # sphere closer, but each cell has ~8x fewer queries to share its lookups
+    # and gathering, which measured slower even at 225 neighbours per point
+    sub = 1
+    inv = sub / radius
+    ext = np.maximum(_bounds(L)[1], _bounds(Q)[1]) * inv
+    nx, ny, nz = (int(e) + 2 * sub + 1 for e in ext)
     origin = np.full(3, -radius)
     lkeys = K.grid_keys(L, origin, inv, nx, nx * ny)
     lorder = np.argsort(lkeys, kind="stable")
@@ -228,6 +226,11 @@ def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
     lb = K.run_bounds(lkeys)
     ukeys = lkeys[lb[:-1]]
     del lkeys
+    # where each x-row of cells starts in ukeys (row keys are multiples of nx)
+    if ny * nz <= 4 * len(ukeys) + 1_000_000:
+        rowstart = np.searchsorted(ukeys, np.arange(ny * nz + 1, dtype=np.int64) * nx)
+    else:  # a huge sparse grid: search all cells instead
+        rowstart = np.zeros(0, np.int64)
     if Q is L:  # queries are the neighbours themselves: one sort serves both
         Qs, qorder, qb, qgk = Ls, lorder, lb, ukeys
     else:
@@ -239,7 +242,14 @@ def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
         del qkeys, qs
         Qs = np.ascontiguousarray(Q[qorder])
     volume = 4.0 / 3.0 * math.pi * radius**3
-    K.radius_kernel(Ls, Ws, ukeys, lb, Qs, qorder, qb, qgk, nx, nx * ny, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols)
+    K.radius_kernel(Ls, Ws, ukeys, lb, rowstart, Qs, qorder, qb, qgk, nx, nx * ny, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols)
+
+
+def _bounds(X):
+    """Per-axis minimum and maximum of an (n, 3) array, as float64 (one pass;
+    numpy's ``min(axis=0)`` over a tall narrow array is many times slower)."""
+    lo, hi, _ = K.bounds3(X)
+    return lo, hi
 
 
 def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_cols):
@@ -343,9 +353,9 @@ def compute_voxel_features(
     if n == 0:
         return VoxelFeatures(FeatureTable(np.zeros((0, len(names)), np.float32), names), np.zeros((0, 3), np.float32), None, np.zeros(3), config)
     xyz = cloud.xyz
-    if not np.isfinite(xyz).all():
+    origin, _, finite = K.bounds3(xyz)
+    if not finite:
         raise ParameterError(f"{cloud.source or 'cloud'}: has non-finite coordinates; drop them before computing features")
-    origin = xyz.min(axis=0)
     base = voxel_size
     if base is None and voxels_per_radius is not None:
         base = min(radii) / voxels_per_radius
@@ -359,7 +369,7 @@ def compute_voxel_features(
         # full resolution: still sort the points along a Morton curve so that
         # neighbours are close in memory; ``inverse`` undoes the sort
         order = spatial_order(xyz, min(radii) / 2.0, origin)
-        B = (xyz[order] - origin).astype(np.float32)
+        B = K.gather_local(xyz, order, origin)
         inverse = np.empty(n, np.int64)
         inverse[order] = np.arange(n)
         del order
@@ -412,7 +422,7 @@ def compute_voxel_features(
                 _radius_scale(level, level_w, level, r, lref, flag_tolerance, lout, lcols, aux, aux_cols)
             else:
                 _knn_scale(level, level_w, level, k, lref, flag_tolerance, lout, lcols, chunk_size, aux, aux_cols)
-            out[:, cols[sel]] = lout[level_inv]
+            out[:, cols[sel]] = np.take(lout, level_inv, axis=0)
             del lout, lref
         elif k is None:
             _radius_scale(level, level_w, B, r, ref_z, flag_tolerance, out, cols, aux, aux_cols)
