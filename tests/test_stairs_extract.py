@@ -300,3 +300,55 @@ def test_soffit_under_the_last_tread_and_the_slab_is_no_landing():
     assert [f.risers for f in found[0].flights] == [8, 8]
     assert abs(found[0].top_elevation.value - truth.top_elevation.value) < 0.005
     _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004)
+
+
+def test_landing_seen_as_a_strip_is_still_a_landing():
+    # the treads seen as front strips (grazing angles) but the first of each
+    # flight whole, and the quarter-turn landing only as a strip along the
+    # lower flight: no deeper than the best-seen treads, yet four times as deep
+    # as the flight's own treads, and the flight turns right after it
+    h, g, r = 0.17, 0.28, 8
+    cloud, truth = make_scene("quarter_turn", "left", risers=(r,), rotation_deg=30, seed=41)
+    xyz, labels = cloud.xyz, cloud.labels
+    stair = labels == int(Label.STAIR)
+    drop = np.zeros(len(xyz), bool)
+    for fi, f in enumerate(truth.flights):
+        d = np.array(f.direction)
+        s = (xyz[:, :2] - np.array(f.start[:2])) @ d
+        z = xyz[:, 2] - f.start[2]
+        for k in range(2, r):
+            on = stair & (np.abs(z - k * h) < 0.01) & (s > (k - 1) * g - 0.01) & (s < k * g + 0.01)
+            drop |= on & (s > (k - 1) * g + 0.08)
+        if fi == 0:
+            drop |= stair & (np.abs(z - r * h) < 0.01) & (s > (r - 1) * g + 0.38)
+    found = extract_stairs(PointCloud(xyz[~drop], {"label": labels[~drop]}, offset=cloud.offset))
+    assert len(found) == 1
+    assert found[0].stair_type == truth.stair_type == "QUARTER_TURN_STAIR"
+    assert [f.risers for f in found[0].flights] == [r, r]
+    assert not any(f.winder for f in found[0].flights)
+    assert len(found[0].landings) == 1
+    assert abs(found[0].landings[0].elevation.value - truth.landings[0].elevation.value) < 0.003
+
+
+def test_small_tops_without_riser_faces_are_no_staircase():
+    # furniture a classifier took for stair: three small tops rising by a
+    # riser's height each, a few centimetres deep and nothing vertical between
+    # them, over a floor. Their elevations chain like a flight; no scanner
+    # position would show a real flight so: it sees the risers, or whole treads
+    rng = np.random.default_rng(31)
+
+    def rect(x0, x1, y0, y1, z, density=4000.0):
+        k = int((x1 - x0) * (y1 - y0) * density)
+        return np.column_stack([rng.uniform(x0, x1, k), rng.uniform(y0, y1, k), z + rng.normal(0, 0.002, k)])
+
+    floor = rect(-1.5, 2.5, -1.5, 2.0, 0.0)
+    tops = [rect(0.3 * k, 0.3 * k + 0.12, 0.0, 0.6, 0.51 + 0.17 * k) for k in range(3)]
+    off = np.array([2e5, 4e5, 50.0])
+    labels = np.r_[np.full(len(floor), int(Label.FLOOR)), np.full(sum(map(len, tops)), int(Label.STAIR))].astype(np.uint8)
+    cloud = PointCloud(np.vstack([floor] + tops) + off, {"label": labels}, offset=off)
+    assert extract_stairs(cloud) == []
+    # the same tops seen whole (a step in front of each, as deep as its going) are steps
+    whole = [rect(0.3 * k, 0.3 * k + 0.3, 0.0, 0.6, 0.51 + 0.17 * k) for k in range(3)]
+    labels = np.r_[np.full(len(floor), int(Label.FLOOR)), np.full(sum(map(len, whole)), int(Label.STAIR))].astype(np.uint8)
+    found = extract_stairs(PointCloud(np.vstack([floor] + whole) + off, {"label": labels}, offset=off))
+    assert len(found) == 1

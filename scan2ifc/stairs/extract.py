@@ -493,6 +493,25 @@ class _Context:
         width = float(np.median([p.major for p in good]))
         return abs(float((b.centroid - a.centroid) @ n)) > 0.75 * width
 
+    def _landing_at_turn(self, flight: list[int], b: Patch) -> bool:
+        """Whether the flight's last "tread", after which it turns towards ``b``,
+        is the landing: at least twice as deep as the flight's other treads and
+        square to the flight below or the one above (a rectangle seen in part;
+        a winder is a wedge, skew to both). Its depth is the plane's own extent,
+        whatever its points were labelled."""
+        P = self.patches
+        if len(flight) < 3:
+            return False
+        p = P[flight[-1]]
+        rest = [P[i] for i in flight[:-1] if P[i].support >= 30]
+        if len(rest) < 2 or p.support < 30:
+            return False
+        if p.minor < 2.0 * float(np.median([q.minor for q in rest])):
+            return False
+        refs = [q for q in (rest[-1], b) if self._reliable(q)]
+        square = math.cos(math.radians(15))
+        return any(abs(float(p.axes[0] @ q.axes[0])) >= square or abs(float(p.axes[1] @ q.axes[0])) >= square for q in refs)
+
     def _landing_between(self, a: Patch, b: Patch, used: set) -> int | None:
         """The biggest unchained patch between treads ``a`` and ``b`` in elevation and near both in plan."""
         best, best_area = None, 0.0
@@ -557,6 +576,13 @@ class _Context:
             cur_start, cur = start, []
             for ti, t in enumerate(treads):
                 if cur and self._turns(cur, P[t]):
+                    if self._landing_at_turn(cur, P[t]):
+                        # the flight turns right after a "tread" deeper than its
+                        # treads: that patch is the landing, seen only in part
+                        # (a classifier calls the rest floor or misses it)
+                        out.append((cur_start, cur[:-1], cur[-1]))
+                        cur_start, cur = cur[-1], [t]
+                        continue
                     landing = self._landing_between(P[cur[-1]], P[t], used)
                     if landing is None:
                         landing = self._virtual_landing(cur, list(treads[ti:]), h_ref)
@@ -669,6 +695,10 @@ class _Context:
             # without labels, a chain must look like a stair: treads seen on at
             # least half its steps, regular plausible risers
             if stair is not None and self.strict and min(self.last_observed) < 0.5:
+                stair = None
+            # steps are seen as steps: riser faces, or a tread seen whole (see _evidenced)
+            if stair is not None and not self.last_evidenced:
+                log.info("chain of %d patches shows neither riser faces nor a whole tread: %s", len(path), _describe(stair))
                 stair = None
             # a staircase is a regular sequence of building-sized steps, whatever the
             # labels said: what misclassified clutter chains into is not one
@@ -885,6 +915,7 @@ class _Context:
             frames.append(frame)
             prev_dir = np.array(flight.direction)
         self.last_observed = [fr["observed"] for fr in frames]
+        self.last_evidenced = _evidenced(flights, frames)
         # one design: when a flight shows open risers and none shows riser faces, all are open
         if any(f.open_risers for f in flights) and not any(fr["closed_evidence"] for fr in frames):
             import dataclasses
@@ -1172,7 +1203,12 @@ class _Context:
             open_risers=self._open_risers(tread_ids, lower_found, upper_found, risers, start),
         )
         o2 = self.origin[2]
+        # the share of a whole tread (width by going) that the best-seen tread covers
+        tread_area = width_v * float(np.mean(goings)) if len(goings) else float("nan")
+        best_cover = max((P[i].area for i in tread_ids), default=0.0) / tread_area if tread_area > 0 else 0.0
         frame_info = dict(
+            faces=lower_found + upper_found,
+            best_cover=float(best_cover),
             observed=len(tread_ids) / max(risers - 1, 1),
             closed_evidence=lower_found > 0.3 * risers,
             d=d, n=n, t_mid=t_mid, width=width_v, s0=riser_pos[0], s1=riser_pos[-1], levels=levels,
@@ -1431,6 +1467,18 @@ def _plausible(stair: StairParameters, s) -> bool:
         if f.width.value < 0.3:
             return False
     return True
+
+
+def _evidenced(flights, frames, min_faces: float = 0.3, min_cover: float = 0.5) -> bool:
+    """Whether the steps were seen as steps: riser faces (or tread plates' front
+    faces) at ``min_faces`` of the risers, or at least one tread seen over
+    ``min_cover`` of its width by going. A scanner in front of or below a flight
+    sees its risers, one above it sees whole treads; a run of small horizontal
+    scraps with nothing vertical between them (a chair's seat, a table top and
+    a shelf, labelled stair) shows neither, whatever its elevations."""
+    risers = sum(f.risers for f in flights)
+    faces = sum(fr["faces"] for fr in frames)
+    return faces >= min_faces * risers or max(fr["best_cover"] for fr in frames) >= min_cover
 
 
 def classify_stair(flights, landings=()) -> tuple[str, str]:
