@@ -378,8 +378,16 @@ def _without_labels(cloud: PointCloud) -> PointCloud:
 
 
 def _by_geometry(cloud: PointCloud, cfg) -> tuple:
-    """Stairs found in the geometry alone; a label field the file carried is not ours and is ignored."""
-    return tuple(_stage("extract")(_without_labels(cloud), None, **cfg["extract"]))
+    """Stairs found in the geometry alone; a label field the file carried is not ours and is ignored.
+
+    A cloud the pipeline levelled is not levelled again: without labels the
+    extraction would level on the floor's normal alone, which is meant for a
+    raw camera frame (the pipeline's own levelling already treats one so).
+    """
+    opts = dict(cfg["extract"])
+    if cfg["pipeline"]["level"]:
+        opts["level"] = False
+    return tuple(_stage("extract")(_without_labels(cloud), None, **opts))
 
 
 def _declared_points(scan, read_options) -> int:

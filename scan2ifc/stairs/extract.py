@@ -687,32 +687,60 @@ class _Context:
             kinds = [self._kind(self.patches[i]) for i in path]
             if kinds.count("tread") < (2 if self.strict else 1):
                 break
-            try:
-                stair = self._measure(path)
-            except ExtractionError as exc:
-                log.info("chain of %d patches not measurable: %s", len(path), exc)
-                stair = None
-            # without labels, a chain must look like a stair: treads seen on at
-            # least half its steps, regular plausible risers
-            if stair is not None and self.strict and min(self.last_observed) < 0.5:
-                stair = None
-            # steps are seen as steps: riser faces, or a tread seen whole (see _evidenced)
-            if stair is not None and not self.last_evidenced:
-                log.info("chain of %d patches shows neither riser faces nor a whole tread: %s", len(path), _describe(stair))
-                stair = None
-            # a staircase is a regular sequence of building-sized steps, whatever the
-            # labels said: what misclassified clutter chains into is not one
-            if stair is not None and not _plausible(stair, self.s):
-                log.info("chain of %d patches is no plausible stair: %s", len(path), _describe(stair))
-                stair = None
+            stair = self._accepted(path)
+            kept = path
+            if stair is None:
+                kept, stair = self._accepted_part(path, kinds)
             if stair is not None:
                 out.append(stair)
-                self.chain_indices.append(self._chain_points(path))
-                self.paths.append(path)
-            # treads are used once; floors and landings may serve another chain
+                self.chain_indices.append(self._chain_points(kept))
+                self.paths.append(kept)
+            # treads are used once (those of a part cut off too: they chained into no
+            # stair); floors and landings may serve another chain
             used = {i for i, k in zip(path, kinds) if k == "tread"}
             active = [i for i in active if i not in used]
         return out
+
+    def _accepted(self, path: list[int]) -> StairParameters | None:
+        """The stair a chain measures, or None when it is not one (see the checks)."""
+        try:
+            stair = self._measure(path)
+        except ExtractionError as exc:
+            log.info("chain of %d patches not measurable: %s", len(path), exc)
+            stair = None
+        # without labels, a chain must look like a stair: treads seen on at
+        # least half its steps, regular plausible risers
+        if stair is not None and self.strict and min(self.last_observed) < 0.5:
+            stair = None
+        # steps are seen as steps: riser faces, or a tread seen whole (see _evidenced)
+        if stair is not None and not self.last_evidenced:
+            log.info("chain of %d patches shows neither riser faces nor a whole tread: %s", len(path), _describe(stair))
+            stair = None
+        # a staircase is a regular sequence of building-sized steps, whatever the
+        # labels said: what misclassified clutter chains into is not one
+        if stair is not None and not _plausible(stair, self.s):
+            log.info("chain of %d patches is no plausible stair: %s", len(path), _describe(stair))
+            stair = None
+        return stair
+
+    def _accepted_part(self, path: list[int], kinds: list[str]) -> tuple[list[int], StairParameters | None]:
+        """The longest part of a rejected chain, cut at a storey level or landing, that is a stair.
+
+        A chain may run on past the top (or below the bottom) storey through
+        clutter or another storey's surfaces and make the whole implausible;
+        the flights up to that level are still the staircase.
+        """
+        cuts = [j for j in range(1, len(path) - 1) if kinds[j] in ("floor", "landing")]
+        parts = sorted({(0, j + 1) for j in cuts} | {(j, len(path)) for j in cuts}, key=lambda ab: ab[0] - ab[1])
+        for a, b in parts:
+            sub = path[a:b]
+            if [self._kind(self.patches[i]) for i in sub].count("tread") < (2 if self.strict else 1):
+                continue
+            stair = self._accepted(sub)
+            if stair is not None:
+                log.info("kept %d of the chain's %d patches, cut at a storey level", len(sub), len(path))
+                return sub, stair
+        return path, None
 
     def stair_up(self, path) -> np.ndarray:
         """The stair's own up direction: the mean normal of the planes fitted to
