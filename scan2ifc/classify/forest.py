@@ -197,6 +197,23 @@ def from_sklearn(est) -> TreeEnsemble:
     raise ModelError(f"cannot convert a {type(est).__name__} to the compact tree format")
 
 
+@nb.njit(cache=True, inline="always")
+def _walk_group(X, rows, g0, m, nodes, nodes_f, root, cur):
+    """Walk rows ``rows[g0:g0 + m]`` of ``X`` side by side down one tree; ``cur`` ends at their leaves."""
+    for k in range(m):
+        cur[k] = root
+    walking = True
+    while walking:
+        walking = False
+        for k in range(m):
+            node = cur[k]
+            f = nodes[node, 0]
+            if f >= 0:
+                # columns 2 and 3 are the left and right child; NaN goes right
+                cur[k] = nodes[node, 3 - np.int32(X[rows[g0 + k], f] <= nodes_f[node, 1])]
+                walking = True
+
+
 @nb.njit(cache=True, parallel=True)
 def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
     # A walk down a deep tree is a chain of dependent loads, so one walk at a
@@ -213,27 +230,16 @@ def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
         i0 = b * block
         i1 = min(n, i0 + block)
         acc = np.zeros((i1 - i0, c))
+        rows = np.arange(i0, i1)
         cur = np.empty(group, np.int32)
         for t in range(nt):
-            root = roots[t]
-            for g0 in range(i0, i1, group):
-                m = min(i1, g0 + group) - g0
-                for k in range(m):
-                    cur[k] = root
-                walking = True
-                while walking:
-                    walking = False
-                    for k in range(m):
-                        node = cur[k]
-                        f = nodes[node, 0]
-                        if f >= 0:
-                            # columns 2 and 3 are the left and right child; NaN goes right
-                            cur[k] = nodes[node, 3 - np.int32(X[g0 + k, f] <= nodes_f[node, 1])]
-                            walking = True
+            for g0 in range(0, i1 - i0, group):
+                m = min(i1 - i0, g0 + group) - g0
+                _walk_group(X, rows, g0, m, nodes, nodes_f, roots[t], cur)
                 for k in range(m):
                     row = nodes[cur[k], 2]
                     for j in range(c):
-                        acc[g0 + k - i0, j] += leaf_values[row, j]
+                        acc[g0 + k, j] += leaf_values[row, j]
         for i in range(i0, i1):
             a = acc[i - i0]
             if softmax:
@@ -281,20 +287,9 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
         na = i1 - i0
         cur = np.empty(group, np.int32)
         for t in range(nt):
-            root = roots[t]
             for g0 in range(0, na, group):
                 m = min(na, g0 + group) - g0
-                for k in range(m):
-                    cur[k] = root
-                walking = True
-                while walking:
-                    walking = False
-                    for k in range(m):
-                        node = cur[k]
-                        f = nodes[node, 0]
-                        if f >= 0:
-                            cur[k] = nodes[node, 3 - np.int32(X[active[g0 + k], f] <= nodes_f[node, 1])]
-                            walking = True
+                _walk_group(X, active, g0, m, nodes, nodes_f, roots[t], cur)
                 for k in range(m):
                     row = nodes[cur[k], 2]
                     r = active[g0 + k] - i0
