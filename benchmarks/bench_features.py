@@ -5,7 +5,9 @@
     python benchmarks/bench_features.py --points 5000000 --threads 2
 
 Prints points/s of
-  * ours, one scale at full resolution (radius 5 cm), the like-for-like comparison;
+  * ours, one scale at full resolution (radius 5 cm), every feature;
+  * ours, the same with only the descriptors pgeof also computes (eigen
+    features, verticality, normals): the like-for-like comparison;
   * ours, the default multi-scale pyramid (what the classifier uses);
   * pgeof: radius_search (5 cm, max 64 neighbours) + compute_features, on the
     cloud as given and Morton-sorted (pgeof's best case), and knn_search (k = 20);
@@ -27,6 +29,8 @@ ap.add_argument("--points", type=int, default=1_000_000)
 ap.add_argument("--threads", type=int, default=1)
 ap.add_argument("--radius", type=float, default=0.05)
 ap.add_argument("--no-pgeof", action="store_true")
+ap.add_argument("--stages", action="store_true",
+                help="also time the stages of one more full-resolution run (informative only)")
 args = ap.parse_args()
 for var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[var] = str(args.threads)
@@ -37,6 +41,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from scan2ifc.features import ALL_FEATURES, compute_features  # noqa: E402
 from scan2ifc.features.compute import spatial_order  # noqa: E402
 from scan2ifc.types import PointCloud  # noqa: E402
+
+#: the descriptors pgeof's compute_features also returns (its length, surface,
+#: volume and curvature are our linearity ... sphericity under other names)
+PGEOF_LIKE = ("linearity", "planarity", "sphericity", "omnivariance", "anisotropy", "eigenentropy",
+              "surface_variation", "verticality", "normal_x", "normal_y", "normal_z")
 
 
 def make_cloud(n: int) -> PointCloud:
@@ -90,6 +99,43 @@ def scipy_knn(xyz, k):
     return np.linalg.eigh(cov)[0]
 
 
+def stage_times(cloud, radius):
+    """Seconds per stage of one full-resolution run (wrapping the stage functions;
+    nested stages are counted in their callers too)."""
+    import scan2ifc.features.compute as C
+
+    K = C.K
+    times = {}
+
+    def wrap(mod, name):
+        fn = getattr(mod, name)
+
+        def timed_fn(*a, **kw):
+            t0 = time.perf_counter()
+            r = fn(*a, **kw)
+            times[name] = times.get(name, 0.0) + time.perf_counter() - t0
+            return r
+
+        setattr(mod, name, timed_fn)
+        return fn
+
+    saved = [(C, nm, wrap(C, nm)) for nm in ("spatial_order", "_column_bounds", "_radius_scale", "_column_gaps",
+                                              "_reorient_to_free_space", "vertical_runs", "surface_sandwich")
+             if hasattr(C, nm)]
+    saved += [(K, nm, wrap(K, nm)) for nm in ("radius_kernel", "stable_argsort", "column_gaps", "column_z_order")]
+    try:
+        t0 = time.perf_counter()
+        vf = C.compute_voxel_features(cloud, radii=(radius,), voxels_per_radius=None, features=ALL_FEATURES)
+        t1 = time.perf_counter()
+        vf.per_point()
+        t2 = time.perf_counter()
+    finally:
+        for mod, nm, fn in saved:
+            setattr(mod, nm, fn)
+    times["per_point (undo the sort)"] = t2 - t1
+    return t2 - t0, times
+
+
 def main() -> int:
     cloud = make_cloud(args.points)
     n = len(cloud)
@@ -104,6 +150,12 @@ def main() -> int:
                                             features=ALL_FEATURES), repeat=2)
     rows.append((f"ours: 1 scale, full resolution, {len(tab.names)} features", t, n))
     k_med = np.median(tab.column(f"density_r{int(round(args.radius * 1000))}mm")) * 4 / 3 * np.pi * args.radius**3
+    del tab
+    # like for like: the descriptors pgeof also computes (eigen features, verticality,
+    # normals), normals oriented to the barycenter (pgeof does not orient them)
+    t, tab = timed(lambda: compute_features(cloud, radii=(args.radius,), voxels_per_radius=None,
+                                            features=PGEOF_LIKE, orient="cloud"), repeat=2)
+    rows.append((f"ours: same, pgeof's {len(tab.names)} descriptors", t, n))
     del tab
     t, tab = timed(lambda: compute_features(cloud), repeat=2)
     rows.append((f"ours: default pyramid, {len(tab.names)} features", t, n))
@@ -133,8 +185,14 @@ def main() -> int:
         print(f"\nmedian neighbours at {args.radius} m: {k_med:.0f}")
     if best_pgeof:
         print(f"ratio ours (1 scale, full res.) / best pgeof: {best_pgeof / ours:.2f}x")
-        print(f"ratio ours (default pyramid) / best pgeof:   {best_pgeof / rows[1][1]:.2f}x")
+        print(f"ratio ours (1 scale, pgeof's descriptors) / best pgeof: {best_pgeof / rows[1][1]:.2f}x")
+        print(f"ratio ours (default pyramid) / best pgeof:   {best_pgeof / rows[2][1]:.2f}x")
     print(f"peak RSS: {rss1 / 1024:.0f} MB after ours (cloud + features; {rss0 / 1024:.0f} MB before)")
+    if args.stages:
+        total, times = stage_times(cloud, args.radius)
+        print(f"\nstages of one more full-resolution run ({total:.3f} s in all; nested stages also count in their callers):")
+        for name, t in sorted(times.items(), key=lambda kv: -kv[1]):
+            print(f"  {name:<34}{t:>8.3f} s{100 * t / total:>6.0f} %")
     return 0
 
 

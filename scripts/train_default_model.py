@@ -35,10 +35,12 @@ STAIR_TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_qua
 TRAIN_SEED0 = 10_000
 TEST_SEED0 = 90_000
 #: the feature settings of the shipped model (compute_features keyword arguments;
-#: the rest are the defaults): a fourth, 1 m scale (whether the room lies above
-#: or below a surface, how far a railing or step stands from the wall), described
-#: at its own 0.25 m voxels so it costs little; normals oriented so that a floor
-#: with nothing scanned below it keeps its free space above ("open")
+#: the rest are the defaults, which include the surface-context features of
+#: scan2ifc.features.context: the height of a vertical surface, the floors and
+#: ceilings just above and below a point): a fourth, 1 m scale (whether the room
+#: lies above or below a surface, how far a railing or step stands from the
+#: wall), described at its own 0.25 m voxels so it costs little; normals oriented
+#: so that a floor with nothing scanned below it keeps its free space above ("open")
 FEATURES: dict = {"radii": (0.1, 0.25, 0.5, 1.0), "orient": "open", "coarse_radius": 1.0}
 #: the shipped model averages its class probabilities over this radius (metres)
 #: before taking the winner; it is scored that way and classify_cloud does the same
@@ -84,7 +86,7 @@ def make_scene(seed: int, i: int, feature_config: dict | None):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=48, help="training scenes")
+    ap.add_argument("--scenes", type=int, default=96, help="training scenes")
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
     ap.add_argument("--estimator", default="random_forest")
     ap.add_argument("--trees", type=int, default=24)
@@ -97,7 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--smooth-radius", type=float, default=SMOOTH_RADIUS,
                     help="score (and classify) with class probabilities averaged over this radius in metres "
                          "(0: no smoothing)")
-    ap.add_argument("--max-train-rows", type=int, default=1_500_000)
+    ap.add_argument("--max-train-rows", type=int, default=3_000_000)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--radii", default=None, help="feature radii in metres, e.g. 0.06,0.1,0.25,0.5")
     ap.add_argument("--voxel-size", type=float, default=None, help="base voxel size in metres")

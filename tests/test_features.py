@@ -367,3 +367,56 @@ def test_non_finite_coordinates_are_refused(bad):
     xyz[17, 1] = bad
     with pytest.raises(ParameterError, match="non-finite"):
         compute_features(PointCloud(xyz))
+
+
+def _grid(u0, u1, v0, v1, step):
+    u, v = np.mgrid[u0:u1:step, v0:v1:step]
+    return u.ravel(), v.ravel()
+
+
+def test_vertical_run_is_the_height_of_the_vertical_surface():
+    # a wall 2.5 m high and, 2 m away, a slab edge 0.25 m high, both at 1 cm spacing
+    u, v = _grid(0.0, 3.0, 0.0, 2.5, 0.01)
+    wall = np.c_[u, np.zeros_like(u), v]
+    u, v = _grid(0.0, 3.0, 2.75, 3.0, 0.01)
+    edge = np.c_[u, np.full_like(u, 2.0), v]
+    t = compute_features(PointCloud(np.r_[wall, edge]), radii=(0.1,), voxels_per_radius=None,
+                         features=("verticality", "vertical_run", "vertical_run_wide"))
+    inner = lambda p: (p[:, 0] > 0.3) & (p[:, 0] < 2.7)
+    for name in ("vertical_run", "vertical_run_wide"):
+        run = t.column(name)
+        assert np.median(run[: len(wall)][inner(wall)]) == pytest.approx(2.49, abs=0.02)
+        assert np.median(run[len(wall):][inner(edge)]) == pytest.approx(0.24, abs=0.02)
+
+
+def test_surface_sandwich_tells_a_slab_rim_from_a_wall_under_a_ceiling():
+    # a slab 0.25 m thick (top z = 3, underside z = 2.75) over y < 0, its rim face at y = 0,
+    # between the storeys below (floor z = 0) and above (ceiling z = 5.5); and a wall at
+    # x = 6 under a ceiling at z = 2.5 (the room on the side x < 6)
+    s = 0.02
+    u, v = _grid(0.0, 4.0, -2.0, 0.0, s)
+    top = np.c_[u, v, np.full_like(u, 3.0)]
+    under = np.c_[u, v, np.full_like(u, 2.75)]
+    u, v = _grid(0.0, 4.0, 2.76, 3.0, s)
+    rim = np.c_[u, np.zeros_like(u), v]
+    u, v = _grid(-2.0, 2.0, 0.0, 2.5, s)
+    wall = np.c_[np.full_like(u, 6.0), u, v]
+    u, v = _grid(4.0, 6.0, -2.0, 2.0, s)
+    ceiling = np.c_[u, v, np.full_like(u, 2.5)]
+    floor = np.c_[u, v, np.zeros_like(u)]
+    # the storey below the slab and the one above it
+    u, v = _grid(0.0, 4.0, -2.0, 0.0, s)
+    below, above = np.c_[u, v, np.zeros_like(u)], np.c_[u, v, np.full_like(u, 5.5)]
+    parts = [top, under, rim, wall, ceiling, floor, below, above]
+    xyz = np.concatenate(parts)
+    t = compute_features(PointCloud(xyz), radii=(0.1,), voxels_per_radius=None, orient="open")
+    start = np.cumsum([0] + [len(p) for p in parts])
+    part = lambda i, name: t.column(name)[start[i]:start[i + 1]]
+    mid_rim = (rim[:, 0] > 0.5) & (rim[:, 0] < 3.5)
+    assert np.median(part(2, "floor_above")[mid_rim]) > 0.1
+    assert np.median(part(2, "ceiling_below")[mid_rim]) > 0.1
+    assert np.median(part(2, "ceiling_above")[mid_rim]) == 0
+    high_wall = (wall[:, 2] > 2.2) & (wall[:, 2] < 2.45) & (np.abs(wall[:, 1]) < 1.5)
+    assert np.median(part(3, "ceiling_above")[high_wall]) > 0.1
+    assert np.median(part(3, "floor_above")[high_wall]) == 0
+    assert np.median(part(3, "ceiling_below")[high_wall]) == 0

@@ -81,6 +81,19 @@ gap_above, gap_below distance to the nearest horizontal-surface point above / be
                      ceiling far above and a thin slab below, ceilings the
                      reverse: this is what tells up- from down-facing surfaces
                      in multi-storey scans, where the barycenter cannot
+vertical_run         on a vertical surface (smallest-scale verticality > 0.7): the
+                     height of the unbroken stretch of vertical-surface points in
+                     the point's 10 cm xy column (gaps up to 12 cm), 0 elsewhere; a
+                     wall runs floor to ceiling, a slab edge, riser or cabinet
+                     front stops short (:mod:`scan2ifc.features.context`)
+vertical_run_wide    the same in 20 cm columns with gaps up to 20 cm (bridges a
+                     sparse scan's rows)
+floor_above,         share of the points within 0.5 m in plan and 0.4 m in height
+floor_below,         that lie on horizontal surfaces facing up (floor-like) or
+ceiling_above,       down (ceiling-like, by the oriented normal) in the layer
+ceiling_below        0.03-0.4 m above / below the point: a slab's rim has its top
+                     just above and its underside just below, a wall under a
+                     ceiling the ceiling above, furniture its top above
 ==================== ==============================================================
 
 Neighbourhoods with fewer than 3 points get 0 for the eigenvalue features and

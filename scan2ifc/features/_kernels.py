@@ -226,7 +226,7 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols):
+def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols, unit_w=False):
     """Descriptors of every query over its neighbours within ``radius``.
 
     Parameters
@@ -244,6 +244,9 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
     nx, nxy : grid strides (cells are ``radius / sub`` wide, the grid is padded by ``sub`` cells)
     ref_z : (q,) float32 z of the orientation reference of each query (by output row)
     out : (q, k) float32 output; cols : (N_RAW,) int64 target column or -1
+    unit_w : every ``W`` is 1 (full resolution): the mass is the count, and
+        the loop without it (one accumulator and one stream fewer) is faster;
+        the other sums, and so every descriptor, are the same bits
 
     The queries of one cell share their candidates (the ``(2 sub + 1)^3``
     cells around it; smaller cells, ``sub`` = 2, hug the sphere closer but
@@ -289,14 +292,15 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
         bx = np.empty(total, np.float32)
         by = np.empty(total, np.float32)
         bz = np.empty(total, np.float32)
-        bw = np.empty(total, np.float32)
+        bw = np.empty(0 if unit_w else total, np.float32)
         u = 0
         for t in range(nrows):
             for j in range(lo_idx[t], hi_idx[t]):
                 bx[u] = P[j, 0] - ox
                 by[u] = P[j, 1] - oy
                 bz[u] = P[j, 2] - oz
-                bw[u] = W[j]
+                if not unit_w:
+                    bw[u] = W[j]
                 u += 1
         vals = np.empty(N_RAW)
         for qi in range(g0, qgroups[g + 1]):
@@ -309,6 +313,34 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
             below = zero
             above = zero
             mass = zero
+            if unit_w:
+                # the same loop without the mass (= the count when every W is 1):
+                # the same lanes and order for every other sum, so the same bits
+                for j in range(total):
+                    dx = bx[j] - qx
+                    dy_ = by[j] - qy
+                    dz_ = bz[j] - qz
+                    w = one if dx * dx + dy_ * dy_ + dz_ * dz_ <= r2 else zero
+                    cnt += w
+                    wx = w * dx
+                    wy = w * dy_
+                    wz = w * dz_
+                    s1x += wx
+                    s1y += wy
+                    s1z += wz
+                    sxx += wx * dx
+                    sxy += wx * dy_
+                    sxz += wx * dz_
+                    syy += wy * dy_
+                    syz += wy * dz_
+                    szz += wz * dz_
+                    below += w if dz_ < -tol else zero
+                    above += w if dz_ > tol else zero
+                mass = cnt
+                row = qrows[qi]
+                describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, radius,
+                         np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals, aux, aux_cols)
+                continue
             for j in range(total):
                 dx = bx[j] - qx
                 dy_ = by[j] - qy
@@ -569,12 +601,15 @@ def morton_keys(xyz, origin, inv_size):
 
 
 @nb.njit(cache=True)
-def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
+def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap, zsorted=False):
     """Distance from each point to the nearest surface point above / below it,
     in its xy column or the eight around it.
 
     ``order[bounds[i]:bounds[i+1]]`` are the points of column ``ukeys[i]``
-    (key ``cx + nx * cy``, the grid padded by one column), in any order; only
+    (key ``cx + nx * cy``, the grid padded by one column), in any order
+    (``zsorted``: by increasing z already, see :func:`column_z_order`, which
+    saves sorting every column here; the gaps are the same either way, as
+    points of equal z get the same gaps in any order); only
     points with ``surface`` True count, and only beyond ``tol`` of the point's
     own z. Where none is found the gap is ``cap``.
 
@@ -596,7 +631,7 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
             if surface[order[t]]:
                 hz[k] = z[order[t]]
                 k += 1
-        if k - hstart[i] > 1:
+        if k - hstart[i] > 1 and not zsorted:
             hz[hstart[i]:k] = np.sort(hz[hstart[i]:k])
     hstart[nc] = k
     nbr = np.empty(9, np.int64)
@@ -621,7 +656,7 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
         zs = np.empty(b - a, np.float32)
         for t in range(b - a):
             zs[t] = z[pts[t]]
-        for t in np.argsort(zs):
+        for t in (np.arange(b - a) if zsorted else np.argsort(zs)):
             p = pts[t]
             zi = zs[t]
             hi_z = zi + tol
@@ -646,3 +681,157 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap):
             above[p] = best_a
             below[p] = best_b
     return above, below
+
+
+@nb.njit(cache=True)
+def _radix_argsort(keys, idx):
+    """Stable LSD radix sort of ``idx`` by ``keys[idx]`` (keys int64; 11-bit digits).
+
+    The same permutation as ``idx[np.argsort(keys[idx], kind="stable")]``.
+    """
+    n = len(idx)
+    if n < 2:
+        return idx.copy()
+    kmin = keys[idx[0]]
+    kmax = kmin
+    for t in range(1, n):
+        v = keys[idx[t]]
+        if v < kmin:
+            kmin = v
+        if v > kmax:
+            kmax = v
+    span = np.uint64(kmax - kmin)
+    bits = 0
+    while bits < 64 and (span >> np.uint64(bits)) != np.uint64(0):
+        bits += 1
+    if bits == 0:
+        return idx.copy()
+    if n < 256:  # a tiny run: a merge sort is cheaper than the digit tables
+        sub = np.empty(n, np.int64)
+        for t in range(n):
+            sub[t] = keys[idx[t]]
+        o = np.argsort(sub, kind="mergesort")
+        return idx[o]
+    digit = 11
+    nbuck = 1 << digit
+    mask = np.uint64(nbuck - 1)
+    npass = (bits + digit - 1) // digit
+    ka = np.empty(n, np.uint64)
+    ia = idx.copy()
+    for t in range(n):
+        ka[t] = np.uint64(keys[idx[t]] - kmin)
+    kb = np.empty(n, np.uint64)
+    ib = np.empty(n, np.int64)
+    cnt = np.empty(nbuck, np.int64)
+    for p in range(npass):
+        shift = np.uint64(p * digit)
+        cnt[:] = 0
+        for t in range(n):
+            cnt[(ka[t] >> shift) & mask] += 1
+        s = 0
+        for d in range(nbuck):
+            c = cnt[d]
+            cnt[d] = s
+            s += c
+        for t in range(n):
+            d = (ka[t] >> shift) & mask
+            u = cnt[d]
+            kb[u] = ka[t]
+            ib[u] = ia[t]
+            cnt[d] = u + 1
+        ka, kb = kb, ka
+        ia, ib = ib, ia
+    return ia
+
+
+@nb.njit(cache=True)
+def stable_argsort(keys):
+    """``np.argsort(keys, kind="stable")`` for int64 keys, faster.
+
+    Points come mostly in spatial order already (a Morton sort at a finer cell,
+    a voxel grid's runs), so ``keys`` falls into runs of equal values: the runs
+    are sorted by their key (stably: equal keys keep their runs' order) and
+    expanded, which is the same permutation as a stable sort of every key.
+    Otherwise a radix sort of the keys.
+    """
+    n = len(keys)
+    nr = 1 if n > 0 else 0
+    for t in range(1, n):
+        if keys[t] != keys[t - 1]:
+            nr += 1
+    if nr * 4 > n:
+        return _radix_argsort(keys, np.arange(n))
+    rstart = np.empty(nr + 1, np.int64)
+    rkey = np.empty(nr, np.int64)
+    r = 0
+    for t in range(n):
+        if t == 0 or keys[t] != keys[t - 1]:
+            rstart[r] = t
+            rkey[r] = keys[t]
+            r += 1
+    rstart[nr] = n
+    ro = _radix_argsort(rkey, np.arange(nr))
+    out = np.empty(n, np.int64)
+    u = 0
+    for i in range(nr):
+        rr = ro[i]
+        for t in range(rstart[rr], rstart[rr + 1]):
+            out[u] = t
+            u += 1
+    return out
+
+
+@nb.njit(cache=True)
+def free_space_flip(out, ncols, z, ref_z, floor_z, ceil_z, above, below, use_cap, cap):
+    """Flip ``out[:, ncols]`` (the normal components) where the middle of the
+    free vertical space lies on the other side of the point than ``ref_z``
+    (see ``compute._reorient_to_free_space``; float64 maths, as numpy did it)."""
+    n = len(z)
+    for i in range(n):
+        z64 = np.float64(z[i])
+        top = z64 + np.float64(above[i])
+        c = np.float64(ceil_z[i])
+        if not (top <= c):
+            top = c
+        bottom = z64 - np.float64(below[i])
+        f = np.float64(floor_z[i])
+        if not (bottom >= f):
+            bottom = f
+        if use_cap:
+            if below[i] >= cap:
+                bottom = z64
+            if above[i] >= cap:
+                top = z64
+        d_new = z64 - 0.5 * (top + bottom)
+        if (z64 - np.float64(ref_z[i])) * d_new < 0.0:
+            for c_ in ncols:
+                out[i, c_] = -out[i, c_]
+
+
+@nb.njit(cache=True)
+def count_runs(keys):
+    """Number of runs of equal consecutive values in ``keys``."""
+    n = len(keys)
+    nr = 1 if n > 0 else 0
+    for t in range(1, n):
+        if keys[t] != keys[t - 1]:
+            nr += 1
+    return nr
+
+
+@nb.njit(cache=True)
+def column_z_order(key, zbits):
+    """Order of the points by (column ``key``, then z), by one radix sort of
+    the two packed into an int64; ``zbits`` is the float32 z viewed as uint32
+    (made order-preserving here). Empty when the keys do not fit in 31 bits
+    (the caller sorts otherwise)."""
+    n = len(key)
+    comp = np.empty(n, np.int64)
+    for i in range(n):
+        k = key[i]
+        if k < 0 or k >= 2**31:
+            return np.empty(0, np.int64)
+        b = np.int64(zbits[i])
+        b = (b ^ 0xFFFFFFFF) if b >= 0x80000000 else (b | 0x80000000)
+        comp[i] = (k << 32) | b
+    return _radix_argsort(comp, np.arange(n))

@@ -14,13 +14,20 @@ import numpy as np
 from ..errors import ParameterError, check_param
 from ..types import FeatureTable, PointCloud
 from . import _kernels as K
+from .context import (
+    RUN_FEATURES,
+    SURFACE_FEATURES,
+    VERTICAL,
+    surface_sandwich,
+    vertical_runs,
+)
 
 log = logging.getLogger(__name__)
 
 #: per-scale descriptors, in kernel order
 SCALE_FEATURES = K.RAW_NAMES
 #: descriptors computed once per point from its xy column
-COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling", "gap_above", "gap_below")
+COLUMN_FEATURES = ("height_above_floor", "height_below_ceiling", "gap_above", "gap_below") + RUN_FEATURES + SURFACE_FEATURES
 #: every feature name (without the scale suffix)
 ALL_FEATURES = SCALE_FEATURES + COLUMN_FEATURES
 #: the default selection: everything except the x and y components of the normal,
@@ -97,7 +104,7 @@ def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
     if n == 0:
         return Voxels(np.zeros((0, 3), np.float32), np.zeros(0, np.int64), np.zeros(0, np.int64), origin)
     keys = _cell_keys(xyz, origin, voxel_size)
-    order = np.argsort(keys, kind="stable")
+    order = _stable_order(keys)
     bounds = K.run_bounds(keys[order])
     del keys
     centroids = K.group_centroids(xyz, order, bounds, origin)
@@ -105,9 +112,18 @@ def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
     return Voxels(centroids, inverse, np.diff(bounds), origin)
 
 
-def _cell_keys(xyz, origin, cell):
-    """Morton keys of the cells of side ``cell`` (linear keys for huge extents)."""
-    ext = (_bounds(xyz)[1] - origin) / cell
+def _stable_order(keys):
+    """``np.argsort(keys, kind="stable")``: by runs of equal keys where the
+    points come in runs already (a finer spatial sort), else numpy's sort."""
+    if 4 * K.count_runs(keys) <= len(keys):
+        return K.stable_argsort(keys)
+    return np.argsort(keys, kind="stable")
+
+
+def _cell_keys(xyz, origin, cell, hi=None):
+    """Morton keys of the cells of side ``cell`` (linear keys for huge extents);
+    ``hi``: the per-axis maximum of ``xyz``, if known."""
+    ext = ((_bounds(xyz)[1] if hi is None else hi) - origin) / cell
     if ext.max() < 2**21 - 2:
         return K.morton_keys(xyz, origin, 1.0 / cell)
     nx, ny = int(ext[0]) + 2, int(ext[1]) + 2
@@ -115,11 +131,12 @@ def _cell_keys(xyz, origin, cell):
     return K.grid_keys(xyz, origin, 1.0 / cell, nx, nx * ny)
 
 
-def spatial_order(xyz, cell, origin=None) -> np.ndarray:
-    """Permutation that sorts points along a Morton curve over cells of side ``cell``."""
+def spatial_order(xyz, cell, origin=None, hi=None) -> np.ndarray:
+    """Permutation that sorts points along a Morton curve over cells of side ``cell``
+    (``origin``, ``hi``: the per-axis minimum and maximum of ``xyz``, if known)."""
     if origin is None:
         origin = _bounds(xyz)[0]
-    return np.argsort(_cell_keys(xyz, np.asarray(origin, np.float64), cell), kind="stable")
+    return _stable_order(_cell_keys(xyz, np.asarray(origin, np.float64), cell, hi))
 
 
 @dataclass(frozen=True)
@@ -162,6 +179,8 @@ def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quant
     check_param(orient in ORIENTS, "orient", _FUNC, "'space', 'open', 'column' or 'cloud'", orient)
     unknown = [f for f in features if f not in ALL_FEATURES]
     check_param(not unknown and len(features) > 0, "features", _FUNC, f"a non-empty selection of {ALL_FEATURES}", tuple(features))
+    check_param("normal_z" in features or not any(f in features for f in SURFACE_FEATURES), "features", _FUNC,
+                f"a selection with normal_z when it has {SURFACE_FEATURES} (they tell up from down by it)", tuple(features))
 
 
 def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
@@ -173,7 +192,7 @@ def _column_bounds(pts: np.ndarray, column_size: float, quantile: float):
     the highest, which bridges floor hidden under a stair or furniture.
     """
     key, nx, ny = K.column_keys(pts, 1.0 / column_size)
-    order = np.argsort(key, kind="stable")
+    order = K.stable_argsort(key)
     bounds = K.run_bounds(key[order])
     lo, hi = K.column_quantiles(pts[:, 2], order, bounds, float(quantile))
     ukey = key[order[bounds[:-1]]]
@@ -202,11 +221,15 @@ def _column_gaps(pts: np.ndarray, surface: np.ndarray, column_size: float, tol: 
     surface point (``surface``) in its 3 x 3 block of thin xy columns; see the
     package docstring."""
     key, nx, _ = K.column_keys(pts, 1.0 / column_size)
-    # the kernel sorts each column by z itself (cheaper than a lexsort here)
-    order = np.argsort(key, kind="stable")
+    z = np.ascontiguousarray(pts[:, 2])
+    # one radix sort by (column, z) instead of a sort of every column's z in the kernel
+    order = K.column_z_order(key, z.view(np.uint32))
+    zsorted = len(order) == len(key)
+    if not zsorted:
+        order = K.stable_argsort(key)
     bounds = K.run_bounds(key[order])
     ukeys = key[order[bounds[:-1]]]
-    return K.column_gaps(pts[:, 2], order, bounds, ukeys, nx, surface, np.float32(tol), np.float32(cap))
+    return K.column_gaps(z, order, bounds, ukeys, nx, surface, np.float32(tol), np.float32(cap), zsorted)
 
 
 def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
@@ -215,11 +238,13 @@ def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
     # and gathering, which measured slower even at 225 neighbours per point
     sub = 1
     inv = sub / radius
-    ext = np.maximum(_bounds(L)[1], _bounds(Q)[1]) * inv
+    hi = _bounds(L)[1]
+    ext = (hi if Q is L else np.maximum(hi, _bounds(Q)[1])) * inv
     nx, ny, nz = (int(e) + 2 * sub + 1 for e in ext)
     origin = np.full(3, -radius)
     lkeys = K.grid_keys(L, origin, inv, nx, nx * ny)
-    lorder = np.argsort(lkeys, kind="stable")
+    # the points are in spatial order already: a run sort (same permutation as a stable argsort)
+    lorder = K.stable_argsort(lkeys)
     lkeys = lkeys[lorder]
     Ls = np.ascontiguousarray(L[lorder])
     Ws = np.ascontiguousarray(LW[lorder])
@@ -235,14 +260,16 @@ def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
         Qs, qorder, qb, qgk = Ls, lorder, lb, ukeys
     else:
         qkeys = K.grid_keys(Q, origin, inv, nx, nx * ny)
-        qorder = np.argsort(qkeys, kind="stable")
+        qorder = K.stable_argsort(qkeys)
         qs = qkeys[qorder]
         qb = K.run_bounds(qs)
         qgk = qs[qb[:-1]]
         del qkeys, qs
         Qs = np.ascontiguousarray(Q[qorder])
     volume = 4.0 / 3.0 * math.pi * radius**3
-    K.radius_kernel(Ls, Ws, ukeys, lb, rowstart, Qs, qorder, qb, qgk, nx, nx * ny, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols)
+    unit_w = bool(np.all(Ws == 1.0))  # full resolution: the kernel skips the mass sums
+    K.radius_kernel(Ls, Ws, ukeys, lb, rowstart, Qs, qorder, qb, qgk, nx, nx * ny, sub, radius, volume, ref_z, flag_tol,
+                    out, cols, aux, aux_cols, unit_w)
 
 
 def _bounds(X):
@@ -290,20 +317,11 @@ def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below,
     an upper floor whose underside was never scanned (and the same, upside
     down, for a point with nothing above it).
     """
-    z64 = z.astype(np.float64)
-    top = np.minimum(z64 + above, ceil_z)
-    bottom = np.maximum(z64 - below, floor_z)
-    if cap is not None:
-        bottom = np.where(below >= cap, z64, bottom)
-        top = np.where(above >= cap, z64, top)
-    d_new = z64 - 0.5 * (top + bottom)
-    flip = (z64 - ref_z) * d_new < 0
-    if not flip.any():
+    ncols = np.array([j for j, name in enumerate(names) if name.startswith(("normal_x_", "normal_y_", "normal_z_"))], np.int64)
+    if len(ncols) == 0:
         return
-    sign = np.where(flip, -1.0, 1.0).astype(np.float32)
-    for j, name in enumerate(names):
-        if name.startswith(("normal_x_", "normal_y_", "normal_z_")):
-            out[:, j] *= sign
+    K.free_space_flip(out, ncols, z, ref_z, floor_z, ceil_z, above, below, cap is not None,
+                      np.float32(cap if cap is not None else 0.0))
 
 
 def compute_voxel_features(
@@ -353,7 +371,7 @@ def compute_voxel_features(
     if n == 0:
         return VoxelFeatures(FeatureTable(np.zeros((0, len(names)), np.float32), names), np.zeros((0, 3), np.float32), None, np.zeros(3), config)
     xyz = cloud.xyz
-    origin, _, finite = K.bounds3(xyz)
+    origin, top, finite = K.bounds3(xyz)
     if not finite:
         raise ParameterError(f"{cloud.source or 'cloud'}: has non-finite coordinates; drop them before computing features")
     base = voxel_size
@@ -368,7 +386,7 @@ def compute_voxel_features(
     else:
         # full resolution: still sort the points along a Morton curve so that
         # neighbours are close in memory; ``inverse`` undoes the sort
-        order = spatial_order(xyz, min(radii) / 2.0, origin)
+        order = spatial_order(xyz, min(radii) / 2.0, origin, top)
         B = K.gather_local(xyz, order, origin)
         inverse = np.empty(n, np.int64)
         inverse[order] = np.arange(n)
@@ -376,7 +394,10 @@ def compute_voxel_features(
         BW = np.ones(n, np.float32)
     m = len(B)
     out = np.zeros((m, len(names)), np.float32)
-    floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
+    if orient in ("column", "space", "open") or "height_above_floor" in features or "height_below_ceiling" in features:
+        floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
+    else:  # nothing reads them: skip the columns' sort
+        floor_z = ceil_z = None
     if orient in ("column", "space", "open"):
         ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
     else:
@@ -386,9 +407,12 @@ def compute_voxel_features(
 
     # "space" needs the gaps to find the free space around each point
     want_gaps = "gap_above" in features or "gap_below" in features or orient in ("space", "open")
+    want_runs = any(f in features for f in RUN_FEATURES)
+    want_sandwich = any(f in features for f in SURFACE_FEATURES)
+    want_aux = want_gaps or want_runs or want_sandwich
     # the smallest scale's verticality and planarity tell which representatives
     # lie on horizontal surfaces (for the gap features)
-    aux = np.zeros((m if want_gaps else 1, 2), np.float32)
+    aux = np.zeros((m if want_aux else 1, 2), np.float32)
     for i, r in enumerate(progress(radii, "features")):
         cols = np.full(K.N_RAW, -1, np.int64)
         for j, f in enumerate(SCALE_FEATURES):
@@ -396,7 +420,7 @@ def compute_voxel_features(
                 cols[j] = col
                 col += 1
         aux_cols = np.full(K.N_RAW, -1, np.int64)
-        if want_gaps and r == min(radii):
+        if want_aux and r == min(radii):
             aux_cols[SCALE_FEATURES.index("verticality")] = 0
             aux_cols[SCALE_FEATURES.index("planarity")] = 1
         level, level_w, level_inv = B, BW, None
@@ -434,9 +458,8 @@ def compute_voxel_features(
     if "height_below_ceiling" in features:
         out[:, col] = ceil_z - B[:, 2]
         col += 1
+    surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY) if want_aux else None
     if want_gaps:
-        surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY)
-        del aux
         above, below = _column_gaps(B, surface, gap_column_size, gap_tolerance, gap_cap)
         if orient in ("space", "open"):
             _reorient_to_free_space(out, names, B[:, 2], ref_z, floor_z, ceil_z, above, below,
@@ -447,6 +470,22 @@ def compute_voxel_features(
         if "gap_below" in features:
             out[:, col] = below
             col += 1
+    if want_runs:
+        runs = vertical_runs(B, aux[:, 0] > VERTICAL)
+        for j, f in enumerate(RUN_FEATURES):
+            if f in features:
+                out[:, col] = runs[:, j]
+                col += 1
+        del runs
+    if want_sandwich:
+        # the normals point away from the free space: a floor's down, a ceiling's up
+        nz = out[:, names.index("normal_z" + scale_suffix(min(radii)))]
+        share = surface_sandwich(B, surface & (nz < 0), surface & (nz > 0))
+        for j, f in enumerate(SURFACE_FEATURES):
+            if f in features:
+                out[:, col] = share[:, j]
+                col += 1
+        del share
     return VoxelFeatures(FeatureTable(out, names), B, inverse, origin, config)
 
 

@@ -1,0 +1,152 @@
+"""Compiled kernels of the surface-context features (numba, cached on disk).
+
+Kept apart from :mod:`scan2ifc.features._kernels` (the neighbourhood
+kernels): these work on xy columns and on box counts over a coarse grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def column_runs(z, order, bounds, mask, gap):
+    """Height of the vertical run each masked point lies in, per xy column.
+
+    ``order[bounds[i]:bounds[i+1]]`` are the points of column ``i``. Within a
+    column the masked points are taken by increasing z; a run continues while
+    consecutive points are at most ``gap`` apart, and every point of a run gets
+    the run's height (top z minus bottom z). Unmasked points get 0.
+    """
+    n = len(z)
+    out = np.zeros(n, np.float32)
+    idx = np.empty(n, np.int64)
+    zz = np.empty(n, np.float32)
+    for i in range(len(bounds) - 1):
+        k = 0
+        for t in range(bounds[i], bounds[i + 1]):
+            p = order[t]
+            if mask[p]:
+                idx[k] = p
+                zz[k] = z[p]
+                k += 1
+        if k == 0:
+            continue
+        srt = np.argsort(zz[:k])
+        s = 0
+        for t in range(1, k + 1):
+            if t == k or zz[srt[t]] - zz[srt[t - 1]] > gap:
+                h = zz[srt[t - 1]] - zz[srt[s]]
+                for u in range(s, t):
+                    out[idx[srt[u]]] = h
+                s = t
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _box(S, i0, i1, j0, j1, k0, k1):
+    # cells i0 <= i < i1 (and so on) of the prefix-sum table S (one-padded)
+    return (S[i1, j1, k1] - S[i0, j1, k1] - S[i1, j0, k1] - S[i1, j1, k0]
+            + S[i0, j0, k1] + S[i0, j1, k0] + S[i1, j0, k0] - S[i0, j0, k0])
+
+
+@nb.njit(cache=True)
+def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab):
+    """Share of the points around each point that lie on upward / downward
+    facing horizontal surfaces just above and just below it.
+
+    ``kind``: 1 upward-facing surface point, 2 downward-facing, 0 other.
+    For every point p the box ``|dx|, |dy| <= reach`` (in plan) is split in
+    height into the layer above (``lift < dz <= depth``) and below
+    (``-depth <= dz < -lift``); the counts of kind-1 and kind-2 points in each
+    layer are divided by the count of all points within ``|dz| <= depth``.
+    Columns: up above, up below, down above, down below. Boxes are snapped to
+    a grid of ``cell_xy`` by ``cell_z`` (a prefix-sum table answers each box
+    in eight lookups); the table is built for one horizontal slab of height
+    ``slab`` (> ``depth``) at a time, so memory follows the plan extent, not
+    the height.
+    """
+    n = pts.shape[0]
+    out = np.zeros((n, 4), np.float32)
+    if n == 0:
+        return out
+    x0, x1 = pts[0, 0], pts[0, 0]
+    y0, y1 = pts[0, 1], pts[0, 1]
+    z0, z1 = pts[0, 2], pts[0, 2]
+    for p in range(n):
+        x0 = min(x0, pts[p, 0])
+        x1 = max(x1, pts[p, 0])
+        y0 = min(y0, pts[p, 1])
+        y1 = max(y1, pts[p, 1])
+        z0 = min(z0, pts[p, 2])
+        z1 = max(z1, pts[p, 2])
+    nx = int((x1 - x0) / cell_xy) + 1
+    ny = int((y1 - y0) / cell_xy) + 1
+    rx = int(math.ceil(reach / cell_xy))
+    kd = int(math.ceil(depth / cell_z))
+    kl = int(math.floor(lift / cell_z))
+    nzs = int(math.ceil(slab / cell_z))
+    nz = nzs + 2 * kd + 3
+    # bucket the points by slab (a counting sort: order within a slab does not matter)
+    ns = int((z1 - z0) / (nzs * cell_z)) + 1
+    sid = np.empty(n, np.int64)
+    cnt = np.zeros(ns + 1, np.int64)
+    for p in range(n):
+        sid[p] = min(int((pts[p, 2] - z0) / (nzs * cell_z)), ns - 1)
+        cnt[sid[p] + 1] += 1
+    for s in range(ns):
+        cnt[s + 1] += cnt[s]
+    fill = cnt[:-1].copy()
+    order = np.empty(n, np.int64)
+    for p in range(n):
+        order[fill[sid[p]]] = p
+        fill[sid[p]] += 1
+    S = np.zeros((3, nx + 1, ny + 1, nz + 1), np.int32)
+    for s in range(ns):
+        if cnt[s + 1] == cnt[s]:
+            continue
+        gz0 = z0 + s * nzs * cell_z - (kd + 1) * cell_z  # the table's bottom
+        S[:] = 0
+        for t in range(cnt[max(s - 1, 0)], cnt[min(s + 2, ns)]):
+            p = order[t]
+            k = int(math.floor((pts[p, 2] - gz0) / cell_z))
+            if k < 0 or k >= nz:
+                continue
+            i = int((pts[p, 0] - x0) / cell_xy)
+            j = int((pts[p, 1] - y0) / cell_xy)
+            S[0, i + 1, j + 1, k + 1] += 1
+            if kind[p] > 0:
+                S[kind[p], i + 1, j + 1, k + 1] += 1
+        for c in range(3):
+            for i in range(1, nx + 1):
+                for j in range(ny + 1):
+                    for k in range(nz + 1):
+                        S[c, i, j, k] += S[c, i - 1, j, k]
+            for i in range(nx + 1):
+                for j in range(1, ny + 1):
+                    for k in range(nz + 1):
+                        S[c, i, j, k] += S[c, i, j - 1, k]
+            for i in range(nx + 1):
+                for j in range(ny + 1):
+                    for k in range(1, nz + 1):
+                        S[c, i, j, k] += S[c, i, j, k - 1]
+        for t in range(cnt[s], cnt[s + 1]):
+            p = order[t]
+            i = int((pts[p, 0] - x0) / cell_xy)
+            j = int((pts[p, 1] - y0) / cell_xy)
+            k = int(math.floor((pts[p, 2] - gz0) / cell_z))
+            i0, i1 = max(i - rx, 0), min(i + rx + 1, nx)
+            j0, j1 = max(j - rx, 0), min(j + rx + 1, ny)
+            tot = _box(S[0], i0, i1, j0, j1, max(k - kd, 0), min(k + kd + 1, nz))
+            if tot > 0:
+                w = 1.0 / tot
+                a0, a1 = min(k + kl + 1, nz), min(k + kd + 1, nz)
+                b0, b1 = max(k - kd, 0), max(k - kl, 0)
+                out[p, 0] = _box(S[1], i0, i1, j0, j1, a0, a1) * w
+                out[p, 1] = _box(S[1], i0, i1, j0, j1, b0, b1) * w
+                out[p, 2] = _box(S[2], i0, i1, j0, j1, a0, a1) * w
+                out[p, 3] = _box(S[2], i0, i1, j0, j1, b0, b1) * w
+    return out
