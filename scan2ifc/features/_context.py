@@ -13,13 +13,13 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def column_runs(z, order, bounds, mask, gap):
-    """Height of the vertical run each masked point lies in, per xy column.
+def column_runs(z, order, bounds, gap):
+    """Height of the vertical run each point lies in, per xy column.
 
     ``order[bounds[i]:bounds[i+1]]`` are the points of column ``i``. Within a
-    column the masked points are taken by increasing z; a run continues while
+    column the points are taken by increasing z; a run continues while
     consecutive points are at most ``gap`` apart, and every point of a run gets
-    the run's height (top z minus bottom z). Unmasked points get 0.
+    the run's height (top z minus bottom z).
     """
     n = len(z)
     out = np.zeros(n, np.float32)
@@ -29,10 +29,9 @@ def column_runs(z, order, bounds, mask, gap):
         k = 0
         for t in range(bounds[i], bounds[i + 1]):
             p = order[t]
-            if mask[p]:
-                idx[k] = p
-                zz[k] = z[p]
-                k += 1
+            idx[k] = p
+            zz[k] = z[p]
+            k += 1
         if k == 0:
             continue
         srt = np.argsort(zz[:k])

@@ -411,7 +411,8 @@ def compute_voxel_features(
     want_sandwich = any(f in features for f in SURFACE_FEATURES)
     want_aux = want_gaps or want_runs or want_sandwich
     # the smallest scale's verticality and planarity tell which representatives
-    # lie on horizontal surfaces (for the gap features)
+    # lie on horizontal surfaces (for the gaps and the sandwich) and on vertical
+    # ones (for the runs)
     aux = np.zeros((m if want_aux else 1, 2), np.float32)
     for i, r in enumerate(progress(radii, "features")):
         cols = np.full(K.N_RAW, -1, np.int64)

@@ -53,9 +53,9 @@ def vertical_runs(pts: np.ndarray, vertical: np.ndarray) -> np.ndarray:
     z = np.ascontiguousarray(p[:, 2])
     for c, (side, gap) in enumerate(RUN_COLUMNS):
         key, _, _ = K.column_keys(p, 1.0 / side)
-        order = np.argsort(key)  # the kernel sorts each column by z itself
+        order = K.stable_argsort(key)  # the kernel sorts each column by z itself
         bounds = K.run_bounds(key[order])
-        out[idx, c] = KC.column_runs(z, order, bounds, np.ones(len(p), np.bool_), np.float32(gap))
+        out[idx, c] = KC.column_runs(z, order, bounds, np.float32(gap))
     return out
 
 
