@@ -316,3 +316,34 @@ def test_weights_and_smoothing_radius_travel_with_the_model(tmp_path):
         train_model(scenes, class_balance=2.0, **kw)
     with pytest.raises(ParameterError, match="'smooth_radius'"):
         train_model(scenes, smooth_radius=0.0, **kw)
+
+
+def test_smoothed_winners_are_the_winners_of_the_neighbourhood_means():
+    from scipy.spatial import cKDTree
+
+    from scan2ifc.classify.smooth import smooth_probabilities, smooth_winners
+
+    # a hand case: a lone dissenter in a row of agreeing points is outvoted,
+    # a point beyond the radius keeps its own vote
+    pts = np.array([[0.01 * i, 0, 0] for i in range(5)] + [[1.0, 0, 0]], np.float32)
+    p = np.array([[0.9, 0.1]] * 2 + [[0.4, 0.6]] + [[0.9, 0.1]] * 2 + [[0.3, 0.7]], np.float32)
+    assert smooth_winners(pts, p, 0.05).tolist() == [0, 0, 0, 0, 0, 1]
+    assert np.allclose(smooth_probabilities(pts, p, 0.05)[2], [0.8, 0.2])
+
+    # regions of agreement (the shortcut) and mixed borders (the mean), against
+    # a brute-force mean over a k-d tree's ball
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 1, (4000, 3)).astype(np.float32)
+    region = (pts[:, 0] > 0.5).astype(int) + 2 * (pts[:, 1] > 0.7)
+    p = rng.dirichlet(np.ones(4), len(pts)).astype(np.float32) * 0.5
+    p[np.arange(len(pts)), region] += 0.5
+    flip = rng.random(len(pts)) < 0.05
+    p[flip] = p[flip][:, ::-1]
+    balls = cKDTree(pts.astype(np.float64)).query_ball_point(pts.astype(np.float64), 0.08)
+    mean = np.array([p[b].mean(axis=0) for b in balls])
+    brute = np.argmax(mean, axis=1)
+    got = smooth_winners(pts, p, 0.08)
+    close = np.sort(mean, axis=1)[:, -1] - np.sort(mean, axis=1)[:, -2] < 1e-5  # float32 ties
+    assert np.array_equal(got[~close], brute[~close])
+    assert np.array_equal(got, np.argmax(smooth_probabilities(pts, p, 0.08), axis=1))
+    assert len(smooth_winners(pts[:0], p[:0], 0.08)) == 0

@@ -127,9 +127,17 @@ def classify_cloud(
             # so far estimate its probabilities; the unsettled ones, whose labels
             # smoothing is there to decide, walk every tree
             _, p = model.predict_votes(vf.features)
-        if smooth:
-            p = _smooth(vf.points, p, smooth_radius)
-        lab = model.classes_[np.argmax(p, axis=1)] if len(p) else np.zeros(0, np.uint8)
+        if smooth and not proba:
+            # labels only: the winners of the smoothed probabilities, which
+            # skips the mean wherever the neighbourhood agrees already
+            from .smooth import smooth_winners
+
+            win = smooth_winners(vf.points, p, smooth_radius)
+        else:
+            if smooth:
+                p = _smooth(vf.points, p, smooth_radius)
+            win = np.argmax(p, axis=1)
+        lab = model.classes_[win] if len(p) else np.zeros(0, np.uint8)
     else:  # labels only: the forest's walk may stop once each winner is settled
         p = None
         lab = model.predict(vf.features) if len(vf.points) else np.zeros(0, np.uint8)

@@ -296,7 +296,10 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
                     for j in range(c):
                         acc[r, j] += leaf_values[row, j]
             left = nt - 1 - t
-            if left > 0 and (t & 3) == 3:  # compact the active rows every 4 trees
+            # no row can be settled before half the trees are walked; from
+            # there on, check after every tree (a unanimous row leaves after
+            # nt // 2 + 1 trees instead of up to 3 more)
+            if left > 0 and 2 * (t + 1) > nt:
                 keep = 0
                 for a in range(na):
                     r = active[a] - i0

@@ -8,37 +8,111 @@ import numpy as np
 from ..features import _kernels as K
 
 
+@nb.njit(cache=True)
+def _row_ranges(key, ukeys, starts, nx, nxy, lo_cell, hi_cell):
+    """The 9 runs of cells (3 cells along x each) around cell ``key``: their
+    first and last+1 cell indices into ``ukeys``."""
+    t = 0
+    for dz in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            k0 = key + dy * nx + dz * nxy - 1
+            lo_cell[t] = np.searchsorted(ukeys, k0)
+            hi_cell[t] = np.searchsorted(ukeys, k0 + 2, side="right")
+            t += 1
+
+
 @nb.njit(cache=True, parallel=True)
 def _mean_kernel(P, V, ukeys, starts, nx, nxy, radius, out):
     r2 = radius * radius
-    m = P.shape[0]
     c = V.shape[1]
     for g in nb.prange(len(ukeys)):
-        key = ukeys[g]
-        lo_idx = np.empty(9, np.int64)
-        hi_idx = np.empty(9, np.int64)
-        t = 0
-        for dz in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                k0 = key + dy * nx + dz * nxy - 1
-                lo_idx[t] = starts[np.searchsorted(ukeys, k0)]
-                hi_idx[t] = starts[np.searchsorted(ukeys, k0 + 2, side="right")]
-                t += 1
+        lo_cell = np.empty(9, np.int64)
+        hi_cell = np.empty(9, np.int64)
+        _row_ranges(ukeys[g], ukeys, starts, nx, nxy, lo_cell, hi_cell)
         acc = np.empty(c)
         for i in range(starts[g], starts[g + 1]):
-            acc[:] = 0.0
-            cnt = 0
-            for t in range(9):
-                for j in range(lo_idx[t], hi_idx[t]):
-                    dx = P[j, 0] - P[i, 0]
-                    dy_ = P[j, 1] - P[i, 1]
-                    dz_ = P[j, 2] - P[i, 2]
-                    if dx * dx + dy_ * dy_ + dz_ * dz_ <= r2:
-                        cnt += 1
-                        for k in range(c):
-                            acc[k] += V[j, k]
+            _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc)
             for k in range(c):
-                out[i, k] = acc[k] / cnt
+                out[i, k] = acc[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc):
+    c = V.shape[1]
+    acc[:] = 0.0
+    cnt = 0
+    for t in range(9):
+        for j in range(starts[lo_cell[t]], starts[hi_cell[t]]):
+            dx = P[j, 0] - P[i, 0]
+            dy_ = P[j, 1] - P[i, 1]
+            dz_ = P[j, 2] - P[i, 2]
+            if dx * dx + dy_ * dy_ + dz_ * dz_ <= r2:
+                cnt += 1
+                for k in range(c):
+                    acc[k] += V[j, k]
+    for k in range(c):
+        acc[k] /= cnt
+
+
+@nb.njit(cache=True, parallel=True)
+def _winner_kernel(P, V, win, cell_win, ukeys, starts, nx, nxy, radius, out):
+    r2 = radius * radius
+    c = V.shape[1]
+    for g in nb.prange(len(ukeys)):
+        lo_cell = np.empty(9, np.int64)
+        hi_cell = np.empty(9, np.int64)
+        _row_ranges(ukeys[g], ukeys, starts, nx, nxy, lo_cell, hi_cell)
+        # every point within reach has the same most likely class, so its mean
+        # has it too (each term ranks it first): nothing to average
+        w = cell_win[g]
+        settled = w >= 0
+        for t in range(9):
+            for h in range(lo_cell[t], hi_cell[t]):
+                if cell_win[h] != w:
+                    settled = False
+        if settled:
+            for i in range(starts[g], starts[g + 1]):
+                out[i] = w
+            continue
+        acc = np.empty(c)
+        for i in range(starts[g], starts[g + 1]):
+            _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc)
+            # ranked in float32, as the probabilities are returned
+            best = 0
+            top = np.float32(acc[0])
+            for k in range(1, c):
+                if np.float32(acc[k]) > top:
+                    best = k
+                    top = np.float32(acc[k])
+            out[i] = best
+
+
+@nb.njit(cache=True)
+def _cell_winners(win, starts):
+    """The class every point of a cell ranks first, or -1 where they differ."""
+    out = np.empty(len(starts) - 1, np.int64)
+    for g in range(len(starts) - 1):
+        w = win[starts[g]]
+        for i in range(starts[g] + 1, starts[g + 1]):
+            if win[i] != w:
+                w = -1
+                break
+        out[g] = w
+    return out
+
+
+def _grid(points, radius):
+    """Points (float32) sorted into cells of side ``radius``: order, cell keys, run starts, strides."""
+    points = np.ascontiguousarray(points, np.float32)
+    inv = 1.0 / radius
+    lo = points.min(axis=0).astype(np.float64) - radius
+    ext = (points.max(axis=0) - lo) * inv
+    nx, ny = int(ext[0]) + 3, int(ext[1]) + 3
+    keys = K.grid_keys(points, lo, inv, nx, nx * ny)
+    order = K.stable_argsort(keys)
+    sk = keys[order]
+    bounds = K.run_bounds(sk)
+    return points[order], order, sk[bounds[:-1]], bounds, nx, nx * ny
 
 
 def smooth_probabilities(points: np.ndarray, proba: np.ndarray, radius: float) -> np.ndarray:
@@ -46,20 +120,30 @@ def smooth_probabilities(points: np.ndarray, proba: np.ndarray, radius: float) -
 
     A point always counts itself, so isolated points keep their own values.
     """
-    points = np.ascontiguousarray(points, np.float32)
     if len(points) == 0:
-        return proba.copy()
-    inv = 1.0 / radius
-    lo = points.min(axis=0).astype(np.float64) - radius
-    ext = (points.max(axis=0) - lo) * inv
-    nx, ny = int(ext[0]) + 3, int(ext[1]) + 3
-    keys = K.grid_keys(points, lo, inv, nx, nx * ny)
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    bounds = K.run_bounds(sk)
-    out = np.empty_like(proba, dtype=np.float32)
-    sorted_out = np.empty((len(points), proba.shape[1]), np.float32)
-    _mean_kernel(points[order], np.ascontiguousarray(proba[order], np.float32), sk[bounds[:-1]], bounds,
-                 nx, nx * ny, np.float32(radius), sorted_out)
+        return np.asarray(proba, np.float32).copy()
+    P, order, ukeys, bounds, nx, nxy = _grid(points, radius)
+    sorted_out = np.empty((len(P), proba.shape[1]), np.float32)
+    _mean_kernel(P, np.ascontiguousarray(proba[order], np.float32), ukeys, bounds, nx, nxy,
+                 np.float32(radius), sorted_out)
+    out = np.empty_like(sorted_out)
+    out[order] = sorted_out
+    return out
+
+
+def smooth_winners(points: np.ndarray, proba: np.ndarray, radius: float) -> np.ndarray:
+    """Column index of the largest of :func:`smooth_probabilities`, per point (m,) int64.
+
+    The same winners, found faster: where every point within reach already
+    ranks the same class first, no mean is formed.
+    """
+    if len(points) == 0:
+        return np.zeros(0, np.int64)
+    P, order, ukeys, bounds, nx, nxy = _grid(points, radius)
+    V = np.ascontiguousarray(proba[order], np.float32)
+    win = np.argmax(V, axis=1)
+    sorted_out = np.empty(len(P), np.int64)
+    _winner_kernel(P, V, win, _cell_winners(win, bounds), ukeys, bounds, nx, nxy, np.float32(radius), sorted_out)
+    out = np.empty_like(sorted_out)
     out[order] = sorted_out
     return out

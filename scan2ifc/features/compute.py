@@ -114,10 +114,9 @@ def voxelize(xyz: np.ndarray, voxel_size: float, *, origin=None) -> Voxels:
 
 def _stable_order(keys):
     """``np.argsort(keys, kind="stable")``: by runs of equal keys where the
-    points come in runs already (a finer spatial sort), else numpy's sort."""
-    if 4 * K.count_runs(keys) <= len(keys):
-        return K.stable_argsort(keys)
-    return np.argsort(keys, kind="stable")
+    points come in runs already (a finer spatial sort), else a radix sort
+    (measured 1.5x numpy's on 2 M Morton keys of 29 bits)."""
+    return K.stable_argsort(keys)
 
 
 def _cell_keys(xyz, origin, cell, hi=None):
