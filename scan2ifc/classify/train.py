@@ -262,6 +262,12 @@ def train_model(
         train_rows.append((s, valid))
     for s in test_scenes:
         test_parts.append((s, None))
+    # the subsample is drawn over all training rows at once, then each scene
+    # gives only its chosen rows: the full feature matrix is never copied
+    sizes = np.array([len(r) for _, r in train_rows])
+    keep = _subsample(int(sizes.sum()), max_train_rows, rng)
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    train_rows = [(s, r[keep[(keep >= a) & (keep < b)] - a]) for (s, r), a, b in zip(train_rows, bounds[:-1], bounds[1:])]
     X = np.concatenate([s.features.values[r] for s, r in train_rows])
     y = np.concatenate([s.rep_labels[r] for s, r in train_rows])
     if len(np.unique(y)) < 2:
@@ -270,10 +276,6 @@ def train_model(
     if point_weight > 0:
         w = np.concatenate([(np.bincount(s.inverse, minlength=len(s.rep_labels))[r] if s.inverse is not None
                              else np.ones(len(r))).astype(np.float64) ** point_weight for s, r in train_rows])
-    keep = _subsample(len(y), max_train_rows, rng)
-    X, y = X[keep], y[keep]
-    if w is not None:
-        w = w[keep]
     if class_balance > 0:
         _, inv, cnt = np.unique(y, return_inverse=True, return_counts=True)
         cw = (cnt / cnt.sum()) ** -class_balance

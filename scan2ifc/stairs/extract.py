@@ -312,6 +312,36 @@ def _renamed(s: StairParameters, name: str) -> StairParameters:
 
 
 # --------------------------------------------------------------------------- the planes method
+def _run_into_structure(t: np.ndarray, keep: np.ndarray, join: float = 0.004) -> np.ndarray:
+    """``keep`` again with the points restored that a surface running into a
+    wall (or any structure flush with its side) loses to :meth:`_Context.free_above`.
+
+    Where a tread butts against a wall, its points come right up to the wall's
+    face and the last few millimetres are dropped with the wall standing over
+    them. Where there is a gap to the wall, the dropped points (the wall's own,
+    at the tread's level) lie beyond a void. So on each side, when the dropped
+    points beyond the kept ones start within ``join`` of them (or one and a half
+    point spacings at the edge, on a sparse scan), the surface runs on to the
+    structure's face: the dropped points up to their median across are kept.
+    """
+    if keep.all() or not keep.any():
+        return keep
+    out = keep.copy()
+    kt = np.sort(t[keep])
+    for side in (-1.0, 1.0):
+        edge = kt[-1] if side > 0 else kt[0]
+        beyond = np.flatnonzero(~keep & (side * (t - edge) > 0))
+        if len(beyond) == 0:
+            continue
+        rim = kt[-min(len(kt), 30):] if side > 0 else kt[:min(len(kt), 30)]
+        spacing = float(np.median(np.diff(rim))) if len(rim) > 2 else 0.0
+        gap = float(np.min(side * (t[beyond] - edge)))
+        if gap <= max(join, 1.5 * spacing):
+            face = float(np.median(t[beyond]))
+            out[beyond[side * (t[beyond] - face) <= 0]] = True
+    return out
+
+
 class _Context:
     """The working state of one extraction: thinned local points, normals, patches."""
 
@@ -607,6 +637,117 @@ class _Context:
         m = (np.abs(self.raw[:, 2] - p.elevation) < band) & (self.raw_is_floor == p.floor)
         m &= np.isin(self._raw_cells, keys)
         return self.raw[m, :2]
+
+    def walking_xy(self, p: Patch, headroom: tuple = (0.03, 0.3), across: float = 0.005, along: float = 0.03,
+                   d: np.ndarray | None = None, min_over: int = 4) -> np.ndarray:
+        """Plan coordinates of the walking surface of a tread: every point of the
+        scan (whatever its label) at the patch's elevation over its cells and
+        their neighbours, as :meth:`edge_xy`, less those with anything standing
+        over them (``headroom`` above, within ``across`` metres sideways and
+        ``along`` metres along ``d``, the run).
+
+        The tread's side edges are measured on these. A tread is free above;
+        a wall, a stringer, a baluster or a post crosses the tread's elevation
+        and runs on up. Where a classifier calls the strip of wall beside a
+        flight stair (or a railing's foot), those points at the tread's level
+        would push the edge out to the wall; where it calls the tread's rim
+        wall or floor, taking the stair-labelled points only would cut it off.
+        (Against a wall the flight touches, the last ``across`` metres before
+        the wall go: the wall stands over them.)"""
+        band = max(3.0 * p.sigma, 0.006)
+        xyz, keys = self._scene_band(p.elevation - band, p.elevation + band)
+        ij = _keys_ij(p.cells)
+        ring = np.concatenate([(ij + [di, dj]) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
+        ring_keys = np.unique(ring[:, 0] * _CELL_SPAN + ring[:, 1])
+        cell = self.s["cell"]
+        box = np.all((xyz[:, :2] >= ring.min(axis=0) * cell) & (xyz[:, :2] < (ring.max(axis=0) + 1) * cell), axis=1)
+        box = np.flatnonzero(box)
+        sel = box[(np.abs(xyz[box, 2] - p.elevation) < band) & np.isin(keys[box], ring_keys)]
+        q = xyz[sel, :2]
+        if len(sel) == 0:
+            return q
+        return q[self.free_above(q, p.elevation, d, headroom=headroom, across=across, along=along, min_over=min_over)]
+
+    def free_above(self, q: np.ndarray, z_ref: float, d: np.ndarray | None = None, *, headroom: tuple = (0.03, 0.3),
+                   across: float = 0.005, along: float = 0.03, min_over: int = 4, rim: float = 0.15) -> np.ndarray:
+        """Mask of the plan points ``q`` (local frame) over which nothing of the
+        scan stands in ``z_ref + headroom``: a box ``across`` metres to either
+        side across the run ``d``, ``along`` metres along it. Only the outer
+        ``rim`` metres of the points across the run are judged (the rest can
+        set no side edge); a structure is ``min_over`` points or more rising
+        through the band, not a few stray returns (mixed
+        pixels hover over a rim seen against the floor below) but in at least
+        three of the band's four quarters."""
+        keep = np.ones(len(q), bool)
+        if len(q) == 0:
+            return keep
+        d = np.array([1.0, 0.0]) if d is None else np.asarray(d, float)
+        n = np.array([-d[1], d[0]])
+        lo, hi = headroom
+        half = 0.5 * (hi - lo)
+        t = q @ n
+        t_lo, t_hi = np.quantile(t, [0.02, 0.98])
+        outer = np.flatnonzero((t < t_lo + rim) | (t > t_hi - rim))
+        xyz, _ = self._scene_band(z_ref + lo, z_ref + hi)
+        q_lo, q_hi = q.min(axis=0) - along - across, q.max(axis=0) + along + across
+        over = np.flatnonzero((xyz[:, 0] >= q_lo[0]) & (xyz[:, 0] <= q_hi[0]))
+        over = over[(xyz[over, 1] >= q_lo[1]) & (xyz[over, 1] <= q_hi[1])
+                    & (np.abs(xyz[over, 2] - z_ref - lo - half) <= half)]
+        # only what stands over the judged strips along the two sides
+        ot = xyz[over, :2] @ n
+        over = over[(ot < t_lo + rim + across) | (ot > t_hi - rim - across)]
+        if len(over) < min_over:
+            return keep
+        # a box query (Chebyshev distance) in coordinates scaled to the box's half sizes
+        o = xyz[over]
+        tree = cKDTree(np.c_[(o[:, :2] @ d) / along, (o[:, :2] @ n) / across, (o[:, 2] - z_ref - lo - half) / half])
+        hits = tree.query_ball_point(np.c_[(q[outer] @ d) / along, t[outer] / across, np.zeros(len(outer))], r=1.0, p=np.inf)
+        counts = np.fromiter((len(h) for h in hits), np.int64, len(hits))
+        busy = np.flatnonzero(counts >= min_over)
+        if len(busy) == 0:
+            return keep
+        # a wall, a stringer or a post rises through the whole band: points
+        # in at least three of its four quarters (one bit per quarter, OR-ed
+        # over each point's hits)
+        idx = np.concatenate([hits[b] for b in busy])
+        bits = np.left_shift(1, np.clip(((o[idx, 2] - z_ref - lo) / (0.5 * half)).astype(np.int64), 0, 3))
+        starts = np.concatenate([[0], np.cumsum(counts[busy])[:-1]])
+        seen = np.bitwise_or.reduceat(bits, starts)
+        quarters = (seen & 1) + ((seen >> 1) & 1) + ((seen >> 2) & 1) + ((seen >> 3) & 1)
+        keep[outer[busy[quarters >= 3]]] = False
+        return _run_into_structure(t, keep)
+
+    def _scene_band(self, z_lo: float, z_hi: float):
+        """The scan's points (every label) about this stair with ``z_lo <= z <= z_hi``
+        (local frame; and a few beyond, up to a centimetre), and their plan cells."""
+        if getattr(self, "_scene_cache", None) is None:
+            # the queries reach a plan cell beyond the stair's points and 0.3 m
+            # above its top (:meth:`walking_xy`, :meth:`free_above`)
+            pad = 2.0 * self.s["cell"] + 0.05
+            lo = self.pts.min(axis=0) + self.origin - [pad, pad, 0.05]
+            hi = self.pts.max(axis=0) + self.origin + [pad, pad, 0.35]
+            xyz = self.cloud.xyz
+            m = (xyz[:, 0] >= lo[0]) & (xyz[:, 0] <= hi[0])
+            m &= (xyz[:, 1] >= lo[1]) & (xyz[:, 1] <= hi[1])
+            m &= (xyz[:, 2] >= lo[2]) & (xyz[:, 2] <= hi[2])
+            local = xyz[m] - self.origin
+            # sorted once into 1 cm layers (a radix sort of small ints): every
+            # query is a thin horizontal band
+            z0 = float(local[:, 2].min()) if len(local) else 0.0
+            layer = np.floor((local[:, 2] - z0) / 0.01)
+            # int16 where it fits: numpy sorts 16-bit keys by radix
+            layer = layer.astype(np.int16 if len(layer) == 0 or layer.max() < 2**15 - 1 else np.int32)
+            order = np.argsort(layer, kind="stable")
+            local, layer = local[order], layer[order]
+            self._scene_cache = (local, cell_keys(local[:, :2], self.s["cell"]), layer, z0)
+        local, keys, layer, z0 = self._scene_cache
+        # whole layers: a few points outside [z_lo, z_hi], which every caller tests again
+        top = np.iinfo(layer.dtype).max
+        # (keys of the layers' own type: a float key would convert every layer)
+        k_lo, k_hi = (layer.dtype.type(min(max(np.floor((z - z0) / 0.01), -1), top)) for z in (z_lo, z_hi))
+        a = np.searchsorted(layer, k_lo, side="left")
+        b = np.searchsorted(layer, k_hi, side="right")
+        return local[a:b], keys[a:b]
 
     def raw_xy(self, thin_index: np.ndarray) -> np.ndarray:
         """Plan coordinates of the raw points behind thinned points ``thin_index``."""
@@ -1054,6 +1195,10 @@ class _Context:
             return d, n
 
         raw_tread = {i: self.edge_xy(P[i]) for i in tread_ids}
+        # the side edges from the treads' walking surfaces (free above: no wall,
+        # stringer or baluster at the tread's level), whatever the points' labels
+        walk_tread = {i: self.walking_xy(P[i], d=d) for i in tread_ids}
+        walk_tread = {i: w if len(w) >= 10 else raw_tread[i] for i, w in walk_tread.items()}
         riser_pos = None
         for _ in range(3):
             d, n = frame(d)
@@ -1063,16 +1208,15 @@ class _Context:
                 if tp is None:
                     fronts.append(np.nan), backs.append(np.nan), lefts.append(np.nan), rights.append(np.nan)
                     continue
-                xy = raw_tread[tp]
-                a, b = robust_extent(xy @ d)
-                l, r = robust_extent(xy @ n)
+                a, b = robust_extent(raw_tread[tp] @ d)
+                l, r = robust_extent(walk_tread[tp] @ n)
                 fronts.append(a), backs.append(b), lefts.append(l), rights.append(r)
             fronts, backs = np.array(fronts), np.array(backs)
             widths = np.array(rights) - np.array(lefts)
             ok = np.isfinite(widths)
             # the treads of a flight share their side edges: pool them, the
             # quantiles of thousands of points are far steadier than of hundreds
-            pooled_t = np.concatenate([raw_tread[i] @ n for i in tread_ids])
+            pooled_t = np.concatenate([walk_tread[i] @ n for i in tread_ids])
             # a handful of points from the extremes: railings and balusters shade
             # the outer centimetres of the treads, so the density there is low
             # and quantile edges that assume even cover would cut it off
@@ -1159,7 +1303,7 @@ class _Context:
         xy = pts[:, :2]
         sv, tv, zv = xy @ d, xy @ n, pts[:, 2]
         facing = self.vertical & (np.abs(self.normals[:, :2] @ d) > 0.8) & ~self.is_floor
-        side = [raw_tread[i] @ n for i in tread_ids]
+        side = [walk_tread[i] @ n for i in tread_ids]
         # (not the first and top risers: there the face may run on into a
         # landing's edge, wider than the flight)
         for i in np.flatnonzero(riser_support[1:-1] > 0) + 1:
@@ -1170,7 +1314,10 @@ class _Context:
                 & (np.abs(tv - t_mid) < 0.5 * width_v + 0.04)
             )
             if len(sel):
-                side.append(self.raw_xy(sel) @ n)
+                # (a wall a classifier called stair, seen beside the riser, runs on up
+                # past the tread above; the riser stops under it)
+                rxy = self.raw_xy(sel)
+                side.append(rxy[self.free_above(rxy, hi, d)] @ n)
         pooled_t = np.concatenate(side)
         # the second point from either end: the rims are so thinly covered that
         # any quantile which assumes even cover would cut them off
