@@ -420,3 +420,22 @@ def test_surface_sandwich_tells_a_slab_rim_from_a_wall_under_a_ceiling():
     assert np.median(part(3, "ceiling_above")[high_wall]) > 0.1
     assert np.median(part(3, "floor_above")[high_wall]) == 0
     assert np.median(part(3, "ceiling_below")[high_wall]) == 0
+
+
+def test_full_resolution_rows_come_back_in_input_order():
+    # the full-resolution table is put back in the input order in place: the
+    # same rows as gathering the spatially sorted table by ``inverse``
+    from scan2ifc.features import compute_voxel_features
+    from scan2ifc.features._kernels import permute_rows_inplace
+
+    rng = np.random.default_rng(3)
+    cloud = PointCloud(rng.uniform(0, 2, (5000, 3)))
+    kw = dict(radii=(0.2,), voxels_per_radius=None, orient="cloud")
+    vf = compute_voxel_features(cloud, **kw)
+    t = compute_features(cloud, **kw)
+    assert np.array_equal(t.values, vf.features.values[vf.inverse], equal_nan=True)
+    v = np.arange(12.0).reshape(6, 2)
+    src = np.array([3, 0, 1, 2, 5, 4])
+    expect = v[src]
+    permute_rows_inplace(v, src)
+    assert np.array_equal(v, expect)

@@ -23,8 +23,11 @@ def column_runs(z, order, bounds, gap):
     """
     n = len(z)
     out = np.zeros(n, np.float32)
-    idx = np.empty(n, np.int64)
-    zz = np.empty(n, np.float32)
+    longest = 0
+    for i in range(len(bounds) - 1):
+        longest = max(longest, bounds[i + 1] - bounds[i])
+    idx = np.empty(longest, np.int64)
+    zz = np.empty(longest, np.float32)
     for i in range(len(bounds) - 1):
         k = 0
         for t in range(bounds[i], bounds[i + 1]):

@@ -835,3 +835,26 @@ def column_z_order(key, zbits):
         b = (b ^ 0xFFFFFFFF) if b >= 0x80000000 else (b | 0x80000000)
         comp[i] = (k << 32) | b
     return _radix_argsort(comp, np.arange(n))
+
+
+@nb.njit(cache=True)
+def permute_rows_inplace(values, src):
+    """``values[:] = values[src]`` for a permutation ``src``, without a second
+    copy of ``values``: each cycle of the permutation is followed once, one
+    row held aside (a byte per row marks the rows done)."""
+    n = values.shape[0]
+    done = np.zeros(n, np.uint8)
+    tmp = np.empty(values.shape[1], values.dtype)
+    for i in range(n):
+        if done[i] or src[i] == i:
+            continue
+        tmp[:] = values[i]
+        j = i
+        while True:
+            done[j] = 1
+            s = src[j]
+            if s == i:
+                values[j] = tmp
+                break
+            values[j] = values[s]
+            j = s

@@ -576,9 +576,16 @@ def compute_features(
     >>> round(float(np.median(t.column("planarity_r100mm"))), 2)
     1.0
     """
-    return compute_voxel_features(
+    vf = compute_voxel_features(
         cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=column_size, column_quantile=column_quantile, flag_tolerance=flag_tolerance,
         orient=orient, gap_column_size=gap_column_size, gap_tolerance=gap_tolerance, gap_cap=gap_cap,
         coarse_radius=coarse_radius, features=features, chunk_size=chunk_size,
-    ).per_point()
+    )
+    if vf.inverse is not None and voxel_size is None and voxels_per_radius is None:
+        # full resolution: the rows are the points in spatial order, and putting
+        # them back in input order in place spares a second copy of the table
+        values = vf.features.values
+        K.permute_rows_inplace(values, vf.inverse)
+        return FeatureTable(values, vf.features.names)
+    return vf.per_point()
