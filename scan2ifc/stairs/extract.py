@@ -88,6 +88,7 @@ def extract_stair(
     min_patch_points: int = 8,
     min_riser: float = 0.05,
     max_riser: float = 0.25,
+    min_going: float = 0.18,
     max_going: float = 0.5,
     max_missing: int = 16,
     landing_min_depth: float = 0.6,
@@ -124,6 +125,9 @@ def extract_stair(
     cell : plan grid of the patch components (metres).
     min_patch_points : a patch needs at least this many (thinned) points.
     min_riser, max_riser : plausible riser heights (metres).
+    min_going : a flight whose mean going is shorter is no stair (building codes ask for
+        goings of 0.22 m and up, a foot's length; the margin is for measurement error:
+        a stepped shelf or display rack has the rise of a stair but not its going).
     max_going : plausible largest going (metres).
     max_missing : at most this many consecutive treads may be missing (occluded).
     landing_min_depth : a patch whose smaller extent reaches this (metres) is a landing, not a tread.
@@ -155,7 +159,7 @@ def extract_stair(
     settings = dict(
         voxel=voxel, k_normals=k_normals, horizontal_angle=horizontal_angle, level_bin=level_bin,
         level_band=level_band, cell=cell, min_patch_points=min_patch_points, min_riser=min_riser,
-        max_riser=max_riser, max_going=max_going, max_missing=max_missing,
+        max_riser=max_riser, min_going=min_going, max_going=max_going, max_missing=max_missing,
         landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
         max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
         min_risers=min_risers, min_mean_riser=min_mean_riser,
@@ -207,6 +211,7 @@ def extract_stairs(
     min_patch_points: int = 8,
     min_riser: float = 0.05,
     max_riser: float = 0.25,
+    min_going: float = 0.18,
     max_going: float = 0.5,
     max_missing: int = 16,
     landing_min_depth: float = 0.6,
@@ -246,7 +251,7 @@ def extract_stairs(
     settings = dict(
         voxel=voxel, k_normals=k_normals, horizontal_angle=horizontal_angle, level_bin=level_bin,
         level_band=level_band, cell=cell, min_patch_points=min_patch_points, min_riser=min_riser,
-        max_riser=max_riser, max_going=max_going, max_missing=max_missing,
+        max_riser=max_riser, min_going=min_going, max_going=max_going, max_missing=max_missing,
         landing_min_depth=landing_min_depth, adjacency=adjacency, skip_slope=skip_slope,
         max_overlap=max_overlap, floor_buffer=floor_buffer, riser_min_points=riser_min_points,
         min_risers=min_risers, min_mean_riser=min_mean_riser,
@@ -1637,7 +1642,7 @@ def _plausible(stair: StairParameters, s) -> bool:
             return False
         if f.riser_height.residual > 0.03:
             return False
-        if f.treads and not (0.12 <= f.going.value <= s["max_going"]):
+        if f.treads and not (s["min_going"] <= f.going.value <= s["max_going"]):
             return False
         if f.width.value < 0.3:
             return False
