@@ -9,9 +9,11 @@ from ..features import _kernels as K
 
 
 @nb.njit(cache=True)
-def _row_ranges(key, ukeys, starts, nx, nxy, lo_cell, hi_cell):
+def _row_ranges(key, ukeys, nx, nxy):
     """The 9 runs of cells (3 cells along x each) around cell ``key``: their
     first and last+1 cell indices into ``ukeys``."""
+    lo_cell = np.empty(9, np.int64)
+    hi_cell = np.empty(9, np.int64)
     t = 0
     for dz in (-1, 0, 1):
         for dy in (-1, 0, 1):
@@ -19,6 +21,7 @@ def _row_ranges(key, ukeys, starts, nx, nxy, lo_cell, hi_cell):
             lo_cell[t] = np.searchsorted(ukeys, k0)
             hi_cell[t] = np.searchsorted(ukeys, k0 + 2, side="right")
             t += 1
+    return lo_cell, hi_cell
 
 
 @nb.njit(cache=True, parallel=True)
@@ -26,9 +29,7 @@ def _mean_kernel(P, V, ukeys, starts, nx, nxy, radius, out):
     r2 = radius * radius
     c = V.shape[1]
     for g in nb.prange(len(ukeys)):
-        lo_cell = np.empty(9, np.int64)
-        hi_cell = np.empty(9, np.int64)
-        _row_ranges(ukeys[g], ukeys, starts, nx, nxy, lo_cell, hi_cell)
+        lo_cell, hi_cell = _row_ranges(ukeys[g], ukeys, nx, nxy)
         acc = np.empty(c)
         for i in range(starts[g], starts[g + 1]):
             _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc)
@@ -59,9 +60,7 @@ def _winner_kernel(P, V, win, cell_win, ukeys, starts, nx, nxy, radius, out):
     r2 = radius * radius
     c = V.shape[1]
     for g in nb.prange(len(ukeys)):
-        lo_cell = np.empty(9, np.int64)
-        hi_cell = np.empty(9, np.int64)
-        _row_ranges(ukeys[g], ukeys, starts, nx, nxy, lo_cell, hi_cell)
+        lo_cell, hi_cell = _row_ranges(ukeys[g], ukeys, nx, nxy)
         # every point within reach has the same most likely class, so its mean
         # has it too (each term ranks it first): nothing to average
         w = cell_win[g]
