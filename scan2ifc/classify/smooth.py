@@ -56,7 +56,7 @@ def _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc):
 
 
 @nb.njit(cache=True, parallel=True)
-def _winner_kernel(P, V, win, cell_win, ukeys, starts, nx, nxy, radius, out):
+def _winner_kernel(P, V, cell_win, ukeys, starts, nx, nxy, radius, out):
     r2 = radius * radius
     c = V.shape[1]
     for g in nb.prange(len(ukeys)):
@@ -140,9 +140,8 @@ def smooth_winners(points: np.ndarray, proba: np.ndarray, radius: float) -> np.n
         return np.zeros(0, np.int64)
     P, order, ukeys, bounds, nx, nxy = _grid(points, radius)
     V = np.ascontiguousarray(proba[order], np.float32)
-    win = np.argmax(V, axis=1)
     sorted_out = np.empty(len(P), np.int64)
-    _winner_kernel(P, V, win, _cell_winners(win, bounds), ukeys, bounds, nx, nxy, np.float32(radius), sorted_out)
+    _winner_kernel(P, V, _cell_winners(np.argmax(V, axis=1), bounds), ukeys, bounds, nx, nxy, np.float32(radius), sorted_out)
     out = np.empty_like(sorted_out)
     out[order] = sorted_out
     return out
