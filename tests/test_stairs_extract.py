@@ -193,6 +193,23 @@ def test_boxes_taken_for_stair_are_not_a_staircase():
     _check_flights(found[0], truth)
 
 
+def test_clutter_rising_on_from_the_top_storey_is_cut_off():
+    # boxes taken for stair stand in a row on the storey floor the flight
+    # arrives at, right at its top, and rise on like steps (12 cm up, 12 cm
+    # deep each): the chain runs on through them and is no plausible stair as
+    # a whole, but the part up to the storey level is the staircase
+    cloud, truth = make_scene("straight", risers=(9,), rotation_deg=0, seed=15)
+    rng = np.random.default_rng(15)
+    f = truth.flights[0]
+    assert np.allclose(f.direction, (1.0, 0.0))
+    corner = np.array(f.end) + [0.04, -0.4, 0.0]
+    noisy = _with_blob(cloud, _box_tops(rng, corner, (0.12, 0.8), (0.1, 0.22, 0.34, 0.46), step=0.12))
+    found = extract_stairs(noisy)
+    assert len(found) == 1
+    assert [fl.risers for fl in found[0].flights] == [9]
+    _check_flights(found[0], truth)
+
+
 def test_two_steps_are_no_staircase_unless_asked():
     cloud, truth = make_scene("straight", risers=(2,), rotation_deg=5, seed=12)
     assert extract_stairs(cloud) == []
@@ -299,6 +316,33 @@ def test_soffit_under_the_last_tread_and_the_slab_is_no_landing():
     assert len(found) == 1
     assert [f.risers for f in found[0].flights] == [8, 8]
     assert abs(found[0].top_elevation.value - truth.top_elevation.value) < 0.005
+    _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004)
+
+
+def test_ceiling_beside_the_top_tread_is_no_landing():
+    # the ceiling under the slab the flight arrives at, taken for stair: a
+    # landing-sized plane 6 cm under the top tread, reaching far under the
+    # slab, whose top the scanner saw only near the stairwell (so the surfaces
+    # above cover too little of it to call it an underside). Chained in, it
+    # would give a 0.65 and a 1.35 riser instead of two whole ones
+    cloud, truth = make_scene("half_turn", "left", risers=(8,), rotation_deg=35, seed=24)
+    rng = np.random.default_rng(24)
+    h, g, w = 0.17, 0.28, 1.0
+    f1 = truth.flights[1]
+    d = np.array(f1.direction)
+    rel = cloud.xyz[:, :2] - np.array(f1.start[:2])
+    s, t, z = rel @ d, rel @ np.array([-d[1], d[0]]), cloud.xyz[:, 2] - f1.start[2]
+    run = 7 * g
+    unseen = (np.abs(z - 8 * h) < 0.01) & (s > run + 0.15) & (s < run + 1.6) & (np.abs(t) < 0.5 * w + 0.6)
+    ceiling = _rect_points(rng, f1, (6 * g + 0.01, run + 1.6), (-0.5 * w - 0.6, 0.5 * w + 0.6), 7 * h - 0.06, density=4000.0)
+    # the storey floor seen again beyond, as a room is
+    room = _rect_points(rng, f1, (run + 1.6, run + 4.5), (-2.5, 2.5), 8 * h)
+    keep = ~unseen
+    labels = np.r_[cloud.labels[keep], np.full(len(ceiling), int(Label.STAIR)), np.full(len(room), int(Label.FLOOR))]
+    cloud = PointCloud(np.vstack([cloud.xyz[keep], ceiling, room]), {"label": labels.astype(np.uint8)}, offset=cloud.offset)
+    found = extract_stairs(cloud)
+    assert len(found) == 1
+    assert [f.risers for f in found[0].flights] == [8, 8]
     _check_flights(found[0], truth, riser_tol=0.002, going_tol=0.004)
 
 

@@ -780,8 +780,15 @@ class _Context:
         floor this small, so its label alone makes it no storey level."""
         return p.floor and id(p) not in self._demoted and not self._big(p)
 
-    def _chain(self, active: list[int]) -> list[int]:
-        """Longest path (by node weight) through the patches, upward in elevation."""
+    def _chain(self, active: list[int], riser: float | None = None) -> list[int]:
+        """Longest path (by node weight) through the patches, upward in elevation.
+
+        With ``riser`` (the typical riser of a first chain), a step that is no
+        whole number of risers costs in proportion to its misfit beyond 15 %:
+        a stray plane next to a step (a ceiling under the arrival slab, a
+        stringer top) otherwise weighs as much as the tread it competes with.
+        The 15 % leave first and last risers that differ by a floor finish free.
+        """
         s = self.s
         P = self.patches
         # a node weighs its area against a well-seen tread's (clutter and stray
@@ -815,6 +822,9 @@ class _Context:
                     continue
                 # prefer real steps to skips over missing treads
                 score = best[a] + weight[b] - 0.05 * max(0, round(dz / s["max_riser"]))
+                if riser:
+                    k = max(1.0, round(dz / riser))
+                    score -= 2.0 * max(0.0, abs(dz / riser - k) - 0.15)
                 if score > best[b]:
                     best[b], prev[b] = score, a
         if not order:
@@ -830,6 +840,9 @@ class _Context:
         out = []
         for _ in range(max_stairs):
             path = self._chain(active)
+            riser = self._typical_riser(np.diff([self.patches[i].elevation for i in path]))
+            if riser is not None:
+                path = self._chain(active, riser)
             kinds = [self._kind(self.patches[i]) for i in path]
             if kinds.count("tread") < (2 if self.strict else 1):
                 break
