@@ -56,7 +56,7 @@ def _box(S, i0, i1, j0, j1, k0, k1):
 
 
 @nb.njit(cache=True)
-def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab):
+def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab, block=128):
     """Share of the points around each point that lie on upward / downward
     facing horizontal surfaces just above and just below it.
 
@@ -67,9 +67,12 @@ def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab):
     layer are divided by the count of all points within ``|dz| <= depth``.
     Columns: up above, up below, down above, down below. Boxes are snapped to
     a grid of ``cell_xy`` by ``cell_z`` (a prefix-sum table answers each box
-    in eight lookups); the table is built for one horizontal slab of height
-    ``slab`` (> ``depth``) at a time, so memory follows the plan extent, not
-    the height.
+    in eight lookups). The table is built for one block of ``block`` x
+    ``block`` plan cells (plus the reach around it) and one horizontal slab of
+    height ``slab`` (> ``depth``) at a time, and only where there are points:
+    memory is bounded and time follows the occupied plan, not the bounding
+    box of a sprawling or scattered scan. The counts, and so the values, do
+    not depend on the blocking.
     """
     n = pts.shape[0]
     out = np.zeros((n, 4), np.float32)
@@ -92,63 +95,96 @@ def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab):
     kl = int(math.floor(lift / cell_z))
     nzs = int(math.ceil(slab / cell_z))
     nz = nzs + 2 * kd + 3
-    # bucket the points by slab (a counting sort: order within a slab does not matter)
     ns = int((z1 - z0) / (nzs * cell_z)) + 1
-    sid = np.empty(n, np.int64)
-    cnt = np.zeros(ns + 1, np.int64)
+    bx_n = (nx + block - 1) // block
+    by_n = (ny + block - 1) // block
+    # the neighbours' blocks must hold the whole reach
+    assert rx <= block
+    # bucket the points by (slab, block x, block y): a counting sort
+    nb_ = ns * bx_n * by_n
+    ci = np.empty(n, np.int64)
+    cj = np.empty(n, np.int64)
+    bid = np.empty(n, np.int64)
+    cnt = np.zeros(nb_ + 1, np.int64)
     for p in range(n):
-        sid[p] = min(int((pts[p, 2] - z0) / (nzs * cell_z)), ns - 1)
-        cnt[sid[p] + 1] += 1
-    for s in range(ns):
-        cnt[s + 1] += cnt[s]
+        i = int((pts[p, 0] - x0) / cell_xy)
+        j = int((pts[p, 1] - y0) / cell_xy)
+        sl = min(int((pts[p, 2] - z0) / (nzs * cell_z)), ns - 1)
+        ci[p], cj[p] = i, j
+        bid[p] = (sl * bx_n + i // block) * by_n + j // block
+        cnt[bid[p] + 1] += 1
+    for b in range(nb_):
+        cnt[b + 1] += cnt[b]
     fill = cnt[:-1].copy()
     order = np.empty(n, np.int64)
     for p in range(n):
-        order[fill[sid[p]]] = p
-        fill[sid[p]] += 1
-    S = np.zeros((3, nx + 1, ny + 1, nz + 1), np.int32)
-    for s in range(ns):
-        if cnt[s + 1] == cnt[s]:
-            continue
-        gz0 = z0 + s * nzs * cell_z - (kd + 1) * cell_z  # the table's bottom
-        S[:] = 0
-        for t in range(cnt[max(s - 1, 0)], cnt[min(s + 2, ns)]):
-            p = order[t]
-            k = int(math.floor((pts[p, 2] - gz0) / cell_z))
-            if k < 0 or k >= nz:
-                continue
-            i = int((pts[p, 0] - x0) / cell_xy)
-            j = int((pts[p, 1] - y0) / cell_xy)
-            S[0, i + 1, j + 1, k + 1] += 1
-            if kind[p] > 0:
-                S[kind[p], i + 1, j + 1, k + 1] += 1
-        for c in range(3):
-            for i in range(1, nx + 1):
-                for j in range(ny + 1):
-                    for k in range(nz + 1):
-                        S[c, i, j, k] += S[c, i - 1, j, k]
-            for i in range(nx + 1):
-                for j in range(1, ny + 1):
-                    for k in range(nz + 1):
-                        S[c, i, j, k] += S[c, i, j - 1, k]
-            for i in range(nx + 1):
-                for j in range(ny + 1):
-                    for k in range(1, nz + 1):
-                        S[c, i, j, k] += S[c, i, j, k - 1]
-        for t in range(cnt[s], cnt[s + 1]):
-            p = order[t]
-            i = int((pts[p, 0] - x0) / cell_xy)
-            j = int((pts[p, 1] - y0) / cell_xy)
-            k = int(math.floor((pts[p, 2] - gz0) / cell_z))
-            i0, i1 = max(i - rx, 0), min(i + rx + 1, nx)
-            j0, j1 = max(j - rx, 0), min(j + rx + 1, ny)
-            tot = _box(S[0], i0, i1, j0, j1, max(k - kd, 0), min(k + kd + 1, nz))
-            if tot > 0:
-                w = 1.0 / tot
-                a0, a1 = min(k + kl + 1, nz), min(k + kd + 1, nz)
-                b0, b1 = max(k - kd, 0), max(k - kl, 0)
-                out[p, 0] = _box(S[1], i0, i1, j0, j1, a0, a1) * w
-                out[p, 1] = _box(S[1], i0, i1, j0, j1, b0, b1) * w
-                out[p, 2] = _box(S[2], i0, i1, j0, j1, a0, a1) * w
-                out[p, 3] = _box(S[2], i0, i1, j0, j1, b0, b1) * w
+        order[fill[bid[p]]] = p
+        fill[bid[p]] += 1
+    # the cells, heights and kinds in bucket order: every bucket is read by the
+    # 27 around it, so it is read in one sweep, not through the permutation
+    oc = np.empty((n, 2), np.int64)
+    oz = np.empty(n, np.float32)
+    ok = np.empty(n, np.int8)
+    for t in range(n):
+        p = order[t]
+        oc[t, 0], oc[t, 1], oz[t], ok[t] = ci[p], cj[p], pts[p, 2], kind[p]
+    wx = min(block, nx) + 2 * rx
+    wy = min(block, ny) + 2 * rx
+    S = np.zeros((3, wx + 1, wy + 1, nz + 1), np.int32)
+    for sl in range(ns):
+        gz0 = z0 + sl * nzs * cell_z - (kd + 1) * cell_z  # the table's bottom
+        for bx in range(bx_n):
+            for by in range(by_n):
+                b = (sl * bx_n + bx) * by_n + by
+                if cnt[b + 1] == cnt[b]:
+                    continue
+                oi = bx * block - rx  # the table's first cell
+                oj = by * block - rx
+                S[:] = 0
+                for s2 in range(max(sl - 1, 0), min(sl + 2, ns)):
+                    for bx2 in range(max(bx - 1, 0), min(bx + 2, bx_n)):
+                        for by2 in range(max(by - 1, 0), min(by + 2, by_n)):
+                            b2 = (s2 * bx_n + bx2) * by_n + by2
+                            for t in range(cnt[b2], cnt[b2 + 1]):
+                                i = oc[t, 0] - oi
+                                j = oc[t, 1] - oj
+                                if i < 0 or i >= wx or j < 0 or j >= wy:
+                                    continue
+                                k = int(math.floor((oz[t] - gz0) / cell_z))
+                                if k < 0 or k >= nz:
+                                    continue
+                                S[0, i + 1, j + 1, k + 1] += 1
+                                if ok[t] > 0:
+                                    S[ok[t], i + 1, j + 1, k + 1] += 1
+                for c in range(3):
+                    for i in range(1, wx + 1):
+                        for j in range(wy + 1):
+                            for k in range(nz + 1):
+                                S[c, i, j, k] += S[c, i - 1, j, k]
+                    for i in range(wx + 1):
+                        for j in range(1, wy + 1):
+                            for k in range(nz + 1):
+                                S[c, i, j, k] += S[c, i, j - 1, k]
+                    for i in range(wx + 1):
+                        for j in range(wy + 1):
+                            for k in range(1, nz + 1):
+                                S[c, i, j, k] += S[c, i, j, k - 1]
+                for t in range(cnt[b], cnt[b + 1]):
+                    p = order[t]
+                    i = oc[t, 0] - oi
+                    j = oc[t, 1] - oj
+                    k = int(math.floor((oz[t] - gz0) / cell_z))
+                    # (the scan's own edge bounds the box as before: cells
+                    # beyond it are empty, so the counts are the same)
+                    i0, i1 = max(i - rx, 0), min(i + rx + 1, wx)
+                    j0, j1 = max(j - rx, 0), min(j + rx + 1, wy)
+                    tot = _box(S[0], i0, i1, j0, j1, max(k - kd, 0), min(k + kd + 1, nz))
+                    if tot > 0:
+                        w = 1.0 / tot
+                        a0, a1 = min(k + kl + 1, nz), min(k + kd + 1, nz)
+                        b0, b1 = max(k - kd, 0), max(k - kl, 0)
+                        out[p, 0] = _box(S[1], i0, i1, j0, j1, a0, a1) * w
+                        out[p, 1] = _box(S[1], i0, i1, j0, j1, b0, b1) * w
+                        out[p, 2] = _box(S[2], i0, i1, j0, j1, a0, a1) * w
+                        out[p, 3] = _box(S[2], i0, i1, j0, j1, b0, b1) * w
     return out
