@@ -422,6 +422,68 @@ def test_surface_sandwich_tells_a_slab_rim_from_a_wall_under_a_ceiling():
     assert np.median(part(3, "ceiling_below")[high_wall]) == 0
 
 
+def test_surface_boxes_count_what_a_brute_force_count_does_block_by_block():
+    # the box counts against a direct count on a scattered cloud (rooms tens of
+    # metres apart), and the same values whatever the plan blocks' size
+    from scan2ifc.features._context import surface_boxes
+
+    rng = np.random.default_rng(5)
+    n = 3000
+    room = rng.integers(0, 3, n)
+    xy = rng.uniform(0.0, 3.0, (n, 2)) + np.c_[40.0 * room, 25.0 * (room == 2)]
+    z = rng.choice([0.0, 0.3, 2.6, 3.0], n) + rng.normal(0.0, 0.1, n)
+    pts = np.c_[xy, z].astype(np.float32)
+    kind = rng.integers(0, 3, n).astype(np.int8)
+    reach, lift, depth, cxy, cz = 0.5, 0.03, 0.4, 0.1, 0.05
+    got = surface_boxes(pts, kind, reach, lift, depth, cxy, cz, 2.0)
+    # the kernel snaps to cells of the scan's own grid: count on the same cells
+    lo = pts.min(axis=0)
+    i = ((pts[:, 0] - lo[0]) / cxy).astype(int)
+    j = ((pts[:, 1] - lo[1]) / cxy).astype(int)
+    rx, kd, kl = 5, 8, 0
+    slab = int(math.ceil(2.0 / cz))
+    for p in rng.choice(n, 200, replace=False):
+        gz0 = lo[2] + int((pts[p, 2] - lo[2]) / (slab * cz)) * slab * cz - (kd + 1) * cz
+        k = np.floor((pts[:, 2] - gz0) / cz).astype(int)
+        near = (np.abs(i - i[p]) <= rx) & (np.abs(j - j[p]) <= rx)
+        dk = k - k[p]
+        tot = (near & (np.abs(dk) <= kd)).sum()
+        above = near & (dk > kl) & (dk <= kd)
+        below = near & (dk < -kl) & (dk >= -kd)
+        want = np.array([(above & (kind == 1)).sum(), (below & (kind == 1)).sum(),
+                         (above & (kind == 2)).sum(), (below & (kind == 2)).sum()]) / tot
+        assert got[p] == pytest.approx(want, abs=1e-6)
+    for block in (5, 16, 1000):
+        assert np.array_equal(surface_boxes(pts, kind, reach, lift, depth, cxy, cz, 2.0, block), got)
+
+
+def test_knn_search_finds_what_a_kd_tree_finds():
+    # the grid search against scipy's tree: a dense plane, a blob, scattered
+    # strays far out, and queries in empty space (settled by the tree fallback)
+    from scipy.spatial import cKDTree
+
+    from scan2ifc.features.compute import knn_neighbours
+
+    rng = np.random.default_rng(9)
+    n = 20000
+    L = np.vstack([np.c_[rng.uniform(0, 4, n), rng.uniform(0, 2, n), rng.normal(0, 0.002, n)],
+                   rng.normal(1.0, 0.2, (2000, 3)), rng.uniform(-30, 30, (20, 3))]).astype(np.float32)
+    far = rng.uniform(-40, 40, (300, 3)).astype(np.float32)
+    for Q, k in ((L, 20), (far, 20), (L[:500], 7), (L, 1)):
+        rows = list(knn_neighbours(L, Q, k, chunk_size=7000))
+        dist = np.vstack([r[2] for r in rows])
+        nbr = np.vstack([r[3] for r in rows])
+        want, _ = cKDTree(L).query(Q, k=k)
+        want = want.reshape(len(Q), k)
+        assert np.allclose(dist, want, rtol=0, atol=1e-9)
+        # the indices are the points at those distances (ties aside, the same points)
+        got = np.linalg.norm(L[nbr].astype(np.float64) - Q[:, None, :].astype(np.float64), axis=2)
+        assert np.allclose(got, dist, rtol=0, atol=1e-9)
+    # fewer points than k: the rest is missing (-1, inf)
+    rows = list(knn_neighbours(L[:5], L[:3], 8))
+    assert (rows[0][3][:, 5:] == -1).all() and np.isinf(rows[0][2][:, 5:]).all()
+
+
 def test_full_resolution_rows_come_back_in_input_order():
     # the full-resolution table is put back in the input order in place: the
     # same rows as gathering the spatially sorted table by ``inverse``

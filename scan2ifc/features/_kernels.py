@@ -858,3 +858,192 @@ def permute_rows_inplace(values, src):
                 break
             values[j] = values[s]
             j = s
+
+
+@nb.njit(cache=True, inline="always")
+def _knn_take(P, lo, hi, qx, qy, qz, bd, bi, m, k):
+    # offer P[lo:hi] to the k best so far (bd ascending squared distances)
+    for j in range(lo, hi):
+        dx = np.float64(P[j, 0]) - qx
+        dy = np.float64(P[j, 1]) - qy
+        dz = np.float64(P[j, 2]) - qz
+        d2 = dx * dx + dy * dy + dz * dz
+        if m == k and d2 >= bd[k - 1]:
+            continue
+        t = m if m < k else k - 1
+        while t > 0 and bd[t - 1] > d2:
+            bd[t] = bd[t - 1]
+            bi[t] = bi[t - 1]
+            t -= 1
+        bd[t] = d2
+        bi[t] = j
+        if m < k:
+            m += 1
+    return m
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_range(ukeys, starts, rowstart, row, k0, k1):
+    # the points of cells k0..k1 of x-row ``row`` (searched within the row
+    # when ``rowstart`` is given: a search that stays in cache)
+    if len(rowstart) > 0:
+        r0 = rowstart[row]
+        seg = ukeys[r0:rowstart[row + 1]]
+        return starts[r0 + np.searchsorted(seg, k0)], starts[r0 + np.searchsorted(seg, k1, side="right")]
+    a = np.searchsorted(ukeys, k0)
+    b = np.searchsorted(ukeys, k1, side="right")
+    return starts[a], starts[b]
+
+
+@nb.njit(cache=True)
+def _knn_rings(P, ukeys, starts, rowstart, qx, qy, qz, ix, iy, iz, nx, ny, nz, cell, k, reach, bd, bi, m, r, slack):
+    # one query's k nearest, ring by ring from ring r on (the best m so far in
+    # bd, bi); -1 when not settled within reach rings. ``slack``: how much
+    # farther than r cells the query is from the searched block's faces
+    nxy = nx * ny
+    while True:
+        # the shell at Chebyshev distance r: whole rows on the faces
+        # |dz| = r or |dy| = r, the two end cells elsewhere
+        for dz in range(-r, r + 1):
+            cz = iz + dz
+            if cz < 0 or cz >= nz:
+                continue
+            for dy in range(-r, r + 1):
+                cy = iy + dy
+                if cy < 0 or cy >= ny:
+                    continue
+                row = cy + ny * cz
+                base = nx * row
+                if abs(dz) == r or abs(dy) == r:
+                    lo, hi = _cell_range(ukeys, starts, rowstart, row, base + max(ix - r, 0), base + min(ix + r, nx - 1))
+                    m = _knn_take(P, lo, hi, qx, qy, qz, bd, bi, m, k)
+                else:
+                    if ix - r >= 0:
+                        lo, hi = _cell_range(ukeys, starts, rowstart, row, base + ix - r, base + ix - r)
+                        m = _knn_take(P, lo, hi, qx, qy, qz, bd, bi, m, k)
+                    if ix + r < nx:
+                        lo, hi = _cell_range(ukeys, starts, rowstart, row, base + ix + r, base + ix + r)
+                        m = _knn_take(P, lo, hi, qx, qy, qz, bd, bi, m, k)
+        # every point within r cells (plus the slack) of the query is in: done
+        # when the k-th nearest is no farther than that
+        if m == k and bd[k - 1] <= (r * cell + slack) ** 2:
+            return m
+        if r >= reach:
+            return -1
+        r += 1
+
+
+@nb.njit(cache=True, parallel=True)
+def knn_grid(P, ukeys, starts, rowstart, Q, qcell, qrows, qgroups, origin, nx, ny, nz, cell, k, max_ring, dist, nbr):
+    """The ``k`` nearest of the points ``P`` (sorted by grid-cell key) to every
+    query, exactly: the cells within ``r`` of a query's cell hold every point
+    within ``r * cell`` of it, so a query is settled once its k-th nearest lies
+    within the rings searched.
+
+    Q (q, 3) sorted by cell, ``qgroups`` the boundaries of its equal-cell runs;
+    qcell : (q, 3) int64 the cell of each query (cells of side ``cell`` from
+    ``origin``); qrows : (q,) output row; rowstart as in :func:`radius_kernel`. The
+    queries of one cell share the 27 cells around it (gathered once); one not
+    settled by them searches wider rings on its own. Writes ``dist`` (q, k)
+    float64 ascending distances and ``nbr`` (q, k) int64 indices into ``P``. A
+    query not settled within ``max_ring`` rings (far from the points, in empty
+    space) gets ``nbr[row, 0] = -2``: a tree answers those faster.
+    """
+    nxy = nx * ny
+    reach = min(max_ring, max(nx, max(ny, nz)))
+    for g in nb.prange(len(qgroups) - 1):
+        g0, g1 = qgroups[g], qgroups[g + 1]
+        ix, iy, iz = qcell[g0, 0], qcell[g0, 1], qcell[g0, 2]
+        lo_idx = np.zeros(9, np.int64)
+        hi_idx = np.zeros(9, np.int64)
+        total = 0
+        t = 0
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                cz, cy = iz + dz, iy + dy
+                if cz >= 0 and cz < nz and cy >= 0 and cy < ny:
+                    row = cy + ny * cz
+                    lo, hi = _cell_range(ukeys, starts, rowstart, row, nx * row + max(ix - 1, 0), nx * row + min(ix + 1, nx - 1))
+                    lo_idx[t], hi_idx[t] = lo, hi
+                    total += hi - lo
+                t += 1
+        bx = np.empty(total)
+        by = np.empty(total)
+        bz = np.empty(total)
+        bj = np.empty(total, np.int64)
+        u = 0
+        for t in range(9):
+            for j in range(lo_idx[t], hi_idx[t]):
+                bx[u] = P[j, 0]
+                by[u] = P[j, 1]
+                bz[u] = P[j, 2]
+                bj[u] = j
+                u += 1
+        bd = np.empty(k)
+        bi = np.empty(k, np.int64)
+        d2s = np.empty(total)
+        # the previous query's k-th distance, moved by how far this query lies
+        # from it, bounds this one's (triangle inequality): candidates beyond
+        # it need no insertion (only when the previous one was settled here)
+        prev_ok = False
+        px = py = pz = pk = 0.0
+        for i in range(g0, g1):
+            qx = np.float64(Q[i, 0])
+            qy = np.float64(Q[i, 1])
+            qz = np.float64(Q[i, 2])
+            for u in range(total):
+                dx = bx[u] - qx
+                dy_ = by[u] - qy
+                dz_ = bz[u] - qz
+                d2s[u] = dx * dx + dy_ * dy_ + dz_ * dz_
+            tau2 = np.inf
+            if prev_ok:
+                tau = pk + math.sqrt((qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2)
+                tau2 = tau * tau * (1.0 + 1e-12) + 1e-300
+            m = 0
+            for u in range(total):
+                d2 = d2s[u]
+                if d2 > tau2 or (m == k and d2 >= bd[k - 1]):
+                    continue
+                t = m if m < k else k - 1
+                while t > 0 and bd[t - 1] > d2:
+                    bd[t] = bd[t - 1]
+                    bi[t] = bi[t - 1]
+                    t -= 1
+                bd[t] = d2
+                bi[t] = bj[u]
+                if m < k:
+                    m += 1
+            # the block reaches one cell beyond the query's cell on every side:
+            # the query is farther than that from its faces by its distance
+            # to its own cell's nearest face
+            fx = qx - origin[0] - ix * cell
+            fy = qy - origin[1] - iy * cell
+            fz = qz - origin[2] - iz * cell
+            slack = max(0.0, min(min(min(fx, cell - fx), min(fy, cell - fy)), min(fz, cell - fz)))
+            prev_ok = m == k and bd[k - 1] <= (cell + slack) ** 2
+            if not prev_ok:
+                if tau2 < np.inf:  # the bound held only for the block's points: start over
+                    m = 0
+                    for u in range(total):
+                        d2 = d2s[u]
+                        if m == k and d2 >= bd[k - 1]:
+                            continue
+                        t = m if m < k else k - 1
+                        while t > 0 and bd[t - 1] > d2:
+                            bd[t] = bd[t - 1]
+                            bi[t] = bi[t - 1]
+                            t -= 1
+                        bd[t] = d2
+                        bi[t] = bj[u]
+                        if m < k:
+                            m += 1
+                m = _knn_rings(P, ukeys, starts, rowstart, qx, qy, qz, ix, iy, iz, nx, ny, nz, cell, k, reach, bd, bi, m, 2, slack)
+            else:
+                px, py, pz, pk = qx, qy, qz, math.sqrt(bd[k - 1])
+            row = qrows[i]
+            for t in range(k):
+                dist[row, t] = math.sqrt(bd[t]) if t < m else np.inf
+                nbr[row, t] = bi[t] if t < m else -1
+            if m < 0:
+                nbr[row, 0] = -2

@@ -278,18 +278,66 @@ def _bounds(X):
     return lo, hi
 
 
-def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_cols):
-    from scipy.spatial import cKDTree
+def _knn_cell(L, k):
+    """A grid cell about as wide as the distance to a point's k-th nearest
+    neighbour on a surface: the typical point's cell count on a trial grid
+    gives the surface density. Only speed depends on it (the search is exact)."""
+    lo, hi = _bounds(L)
+    t = max(float(np.prod(np.maximum(hi - lo, 1e-3)) / max(len(L), 1)) ** (1 / 3), 1e-4)
+    keys = K.grid_keys(L, lo - t, 1.0 / t, int((hi[0] - lo[0]) / t) + 3, (int((hi[0] - lo[0]) / t) + 3) * (int((hi[1] - lo[1]) / t) + 3))
+    counts = np.diff(K.run_bounds(keys[K.stable_argsort(keys)]))
+    typical = float(np.quantile(np.repeat(counts, counts), 0.5)) if len(counts) else 1.0
+    return 2.0 * t * math.sqrt(k / (math.pi * max(typical, 1.0)))
 
-    tree = cKDTree(L)
-    kk = min(k, len(L))
+
+def knn_neighbours(L: np.ndarray, Q: np.ndarray, k: int, chunk_size: int = 1_000_000):
+    """The ``k`` nearest points of ``L`` to each query of ``Q``, exactly, over a
+    voxel grid (a numba kernel; scipy's cKDTree answers the same, slower).
+
+    Yields ``(a, b, dist, nbr)`` per chunk of queries ``Q[a:b]``: ``dist``
+    (b - a, k) float64 ascending Euclidean distances, ``nbr`` (b - a, k) int64
+    indices into ``L`` (-1 where ``L`` holds fewer than ``k`` points).
+    """
+    cell = _knn_cell(L, k)
+    lo = np.minimum(_bounds(L)[0], _bounds(Q)[0]) - cell
+    hi = np.maximum(_bounds(L)[1], _bounds(Q)[1])
+    inv = 1.0 / cell
+    nx, ny, nz = (int(e) + 2 for e in (hi - lo) * inv)
+    lkeys = K.grid_keys(L, lo, inv, nx, nx * ny)
+    lorder = K.stable_argsort(lkeys)
+    lkeys = lkeys[lorder]
+    Ls = np.ascontiguousarray(L[lorder])
+    lb = K.run_bounds(lkeys)
+    ukeys = lkeys[lb[:-1]]
+    del lkeys
+    if ny * nz <= 4 * len(ukeys) + 1_000_000:  # where each x-row of cells starts in ukeys
+        rowstart = np.searchsorted(ukeys, np.arange(ny * nz + 1, dtype=np.int64) * nx)
+    else:  # a huge sparse grid: search all cells instead
+        rowstart = np.zeros(0, np.int64)
+    tree = None
     for a in range(0, len(Q), chunk_size):
         b = min(a + chunk_size, len(Q))
-        dist, nbr = tree.query(Q[a:b], k=kk, workers=1)
-        if kk == 1:
-            dist, nbr = dist[:, None], nbr[:, None]
-        nbr = nbr.astype(np.int64)
-        nbr[nbr >= len(L)] = -1
+        qcell = np.floor((Q[a:b].astype(np.float64) - lo) * inv).astype(np.int64)
+        # (queries in grid order: neighbouring queries read the same cells)
+        qkeys = qcell[:, 0] + nx * qcell[:, 1] + nx * ny * qcell[:, 2]
+        qorder = K.stable_argsort(qkeys)
+        dist = np.empty((b - a, k))
+        nbr = np.empty((b - a, k), np.int64)
+        K.knn_grid(Ls, ukeys, lb, rowstart, np.ascontiguousarray(Q[a:b][qorder]), np.ascontiguousarray(qcell[qorder]), qorder,
+                   K.run_bounds(qkeys[qorder]), lo, nx, ny, nz, cell, k, 4, dist, nbr)
+        far = np.flatnonzero(nbr[:, 0] == -2)
+        nbr = np.where(nbr >= 0, lorder[np.maximum(nbr, 0)], -1)
+        if len(far):
+            from scipy.spatial import cKDTree
+
+            tree = tree if tree is not None else cKDTree(L)
+            d, j = tree.query(Q[a:b][far], k=k, workers=1)
+            dist[far], nbr[far] = d.reshape(len(far), k), np.where(j < len(L), j, -1).reshape(len(far), k)
+        yield a, b, dist, nbr
+
+
+def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_cols):
+    for a, b, dist, nbr in knn_neighbours(L, Q, min(k, len(L)), chunk_size):
         K.knn_kernel(L, LW, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a, aux, aux_cols)
 
 
