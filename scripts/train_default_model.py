@@ -44,7 +44,7 @@ TEST_SEED0 = 90_000
 FEATURES: dict = {"radii": (0.1, 0.25, 0.5, 1.0), "orient": "open", "coarse_radius": 1.0}
 #: the shipped model averages its class probabilities over this radius (metres)
 #: before taking the winner; it is scored that way and classify_cloud does the same
-SMOOTH_RADIUS = 0.07
+SMOOTH_RADIUS = 0.05
 #: every NEGATIVE_EVERY-th scene has no staircase at all, so that walls, furniture,
 #: columns and clutter are also learned where no stair is there to contrast them
 NEGATIVE_EVERY = 8
@@ -86,7 +86,7 @@ def make_scene(seed: int, i: int, feature_config: dict | None):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=96, help="training scenes")
+    ap.add_argument("--scenes", type=int, default=144, help="training scenes")
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out scenes")
     ap.add_argument("--estimator", default="random_forest")
     ap.add_argument("--trees", type=int, default=24)
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--smooth-radius", type=float, default=SMOOTH_RADIUS,
                     help="score (and classify) with class probabilities averaged over this radius in metres "
                          "(0: no smoothing)")
-    ap.add_argument("--max-train-rows", type=int, default=3_000_000)
+    ap.add_argument("--max-train-rows", type=int, default=4_500_000)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--radii", default=None, help="feature radii in metres, e.g. 0.06,0.1,0.25,0.5")
     ap.add_argument("--voxel-size", type=float, default=None, help="base voxel size in metres")

@@ -139,8 +139,8 @@ def test_parameters_are_checked(runs, kw, name):
 
 def test_feature_reach_of_default_model(runs):
     # the 1 m scale looks 1 m from 0.25 m voxel centroids it copies to the representatives
-    # inside (+0.25 m twice), the base voxel adds 2.5 cm and the 7 cm smoothing its radius
-    assert feature_reach(runs["model"]) == pytest.approx(1.0 + 0.5 + 0.025 + 0.07, abs=0.01)
+    # inside (+0.25 m twice), the base voxel adds 2.5 cm and the 5 cm smoothing its radius
+    assert feature_reach(runs["model"]) == pytest.approx(1.0 + 0.5 + 0.025 + 0.05, abs=0.01)
 
 
 def test_in_memory_cloud_is_tiled_like_a_file(runs):
