@@ -292,6 +292,20 @@ def _rect_points(rng, flight, s_range, t_range, dz, density=2500.0):
     return np.column_stack([xy, np.full(k, flight.start[2] + dz) + rng.normal(0, 0.002, k)])
 
 
+def _flight_frame(xyz, flight):
+    """Run, across and height of points in a flight's frame, from its start."""
+    d = np.array(flight.direction)
+    rel = xyz[:, :2] - np.array(flight.start[:2])
+    return rel @ d, rel @ np.array([-d[1], d[0]]), xyz[:, 2] - flight.start[2]
+
+
+def _with_points(cloud, keep, *parts):
+    """The cloud's points where ``keep``, plus (xyz, label) parts."""
+    xyz = np.vstack([cloud.xyz[keep]] + [p for p, _ in parts])
+    labels = np.concatenate([cloud.labels[keep]] + [np.full(len(p), int(lab)) for p, lab in parts]).astype(np.uint8)
+    return PointCloud(xyz, {"label": labels}, offset=cloud.offset)
+
+
 def test_soffit_under_the_last_tread_and_the_slab_is_no_landing():
     # open risers: the last tread's plate has its underside at the level of the
     # soffit under the slab the flight arrives at, so the two read as one big
@@ -301,17 +315,12 @@ def test_soffit_under_the_last_tread_and_the_slab_is_no_landing():
     rng = np.random.default_rng(23)
     h, g, w = 0.17, 0.28, 1.0
     f1 = truth.flights[1]
-    d = np.array(f1.direction)
-    rel = cloud.xyz[:, :2] - np.array(f1.start[:2])
-    s, t, z = rel @ d, rel @ np.array([-d[1], d[0]]), cloud.xyz[:, 2] - f1.start[2]
+    s, t, z = _flight_frame(cloud.xyz, f1)
     run = 7 * g
     # the slab seen only near the stairwell's edge: beyond it the scanner saw nothing
     unseen = (np.abs(z - 8 * h) < 0.01) & (s > run + 0.3) & (np.abs(t) < 0.5 * w + 0.3)
     soffit = _rect_points(rng, f1, (6 * g + 0.01, run + 0.5), (-0.5 * w - 0.1, 0.5 * w + 0.1), 7 * h - 0.06, density=4000.0)
-    keep = ~unseen
-    cloud = PointCloud(np.vstack([cloud.xyz[keep], soffit]),
-                       {"label": np.r_[cloud.labels[keep], np.full(len(soffit), int(Label.STAIR))].astype(np.uint8)},
-                       offset=cloud.offset)
+    cloud = _with_points(cloud, ~unseen, (soffit, Label.STAIR))
     found = extract_stairs(cloud)
     assert len(found) == 1
     assert [f.risers for f in found[0].flights] == [8, 8]
@@ -329,17 +338,13 @@ def test_ceiling_beside_the_top_tread_is_no_landing():
     rng = np.random.default_rng(24)
     h, g, w = 0.17, 0.28, 1.0
     f1 = truth.flights[1]
-    d = np.array(f1.direction)
-    rel = cloud.xyz[:, :2] - np.array(f1.start[:2])
-    s, t, z = rel @ d, rel @ np.array([-d[1], d[0]]), cloud.xyz[:, 2] - f1.start[2]
+    s, t, z = _flight_frame(cloud.xyz, f1)
     run = 7 * g
     unseen = (np.abs(z - 8 * h) < 0.01) & (s > run + 0.15) & (s < run + 1.6) & (np.abs(t) < 0.5 * w + 0.6)
     ceiling = _rect_points(rng, f1, (6 * g + 0.01, run + 1.6), (-0.5 * w - 0.6, 0.5 * w + 0.6), 7 * h - 0.06, density=4000.0)
     # the storey floor seen again beyond, as a room is
     room = _rect_points(rng, f1, (run + 1.6, run + 4.5), (-2.5, 2.5), 8 * h)
-    keep = ~unseen
-    labels = np.r_[cloud.labels[keep], np.full(len(ceiling), int(Label.STAIR)), np.full(len(room), int(Label.FLOOR))]
-    cloud = PointCloud(np.vstack([cloud.xyz[keep], ceiling, room]), {"label": labels.astype(np.uint8)}, offset=cloud.offset)
+    cloud = _with_points(cloud, ~unseen, (ceiling, Label.STAIR), (room, Label.FLOOR))
     found = extract_stairs(cloud)
     assert len(found) == 1
     assert [f.risers for f in found[0].flights] == [8, 8]

@@ -861,24 +861,28 @@ def permute_rows_inplace(values, src):
 
 
 @nb.njit(cache=True, inline="always")
+def _knn_insert(bd, bi, m, k, d2, j):
+    # offer one point at squared distance d2 to the m <= k best so far (bd ascending)
+    if m == k and d2 >= bd[k - 1]:
+        return m
+    t = m if m < k else k - 1
+    while t > 0 and bd[t - 1] > d2:
+        bd[t] = bd[t - 1]
+        bi[t] = bi[t - 1]
+        t -= 1
+    bd[t] = d2
+    bi[t] = j
+    return m + 1 if m < k else m
+
+
+@nb.njit(cache=True, inline="always")
 def _knn_take(P, lo, hi, qx, qy, qz, bd, bi, m, k):
-    # offer P[lo:hi] to the k best so far (bd ascending squared distances)
+    # offer P[lo:hi] to the k best so far
     for j in range(lo, hi):
         dx = np.float64(P[j, 0]) - qx
         dy = np.float64(P[j, 1]) - qy
         dz = np.float64(P[j, 2]) - qz
-        d2 = dx * dx + dy * dy + dz * dz
-        if m == k and d2 >= bd[k - 1]:
-            continue
-        t = m if m < k else k - 1
-        while t > 0 and bd[t - 1] > d2:
-            bd[t] = bd[t - 1]
-            bi[t] = bi[t - 1]
-            t -= 1
-        bd[t] = d2
-        bi[t] = j
-        if m < k:
-            m += 1
+        m = _knn_insert(bd, bi, m, k, dx * dx + dy * dy + dz * dz, j)
     return m
 
 
@@ -1002,18 +1006,8 @@ def knn_grid(P, ukeys, starts, rowstart, Q, qcell, qrows, qgroups, origin, nx, n
                 tau2 = tau * tau * (1.0 + 1e-12) + 1e-300
             m = 0
             for u in range(total):
-                d2 = d2s[u]
-                if d2 > tau2 or (m == k and d2 >= bd[k - 1]):
-                    continue
-                t = m if m < k else k - 1
-                while t > 0 and bd[t - 1] > d2:
-                    bd[t] = bd[t - 1]
-                    bi[t] = bi[t - 1]
-                    t -= 1
-                bd[t] = d2
-                bi[t] = bj[u]
-                if m < k:
-                    m += 1
+                if d2s[u] <= tau2:
+                    m = _knn_insert(bd, bi, m, k, d2s[u], bj[u])
             # the block reaches one cell beyond the query's cell on every side:
             # the query is farther than that from its faces by its distance
             # to its own cell's nearest face
@@ -1023,21 +1017,8 @@ def knn_grid(P, ukeys, starts, rowstart, Q, qcell, qrows, qgroups, origin, nx, n
             slack = max(0.0, min(min(min(fx, cell - fx), min(fy, cell - fy)), min(fz, cell - fz)))
             prev_ok = m == k and bd[k - 1] <= (cell + slack) ** 2
             if not prev_ok:
-                if tau2 < np.inf:  # the bound held only for the block's points: start over
-                    m = 0
-                    for u in range(total):
-                        d2 = d2s[u]
-                        if m == k and d2 >= bd[k - 1]:
-                            continue
-                        t = m if m < k else k - 1
-                        while t > 0 and bd[t - 1] > d2:
-                            bd[t] = bd[t - 1]
-                            bi[t] = bi[t - 1]
-                            t -= 1
-                        bd[t] = d2
-                        bi[t] = bj[u]
-                        if m < k:
-                            m += 1
+                # (what the bound cut off lies beyond the block's k nearest, which
+                # it keeps: at least k of its points lie within the bound)
                 m = _knn_rings(P, ukeys, starts, rowstart, qx, qy, qz, ix, iy, iz, nx, ny, nz, cell, k, reach, bd, bi, m, 2, slack)
             else:
                 px, py, pz, pk = qx, qy, qz, math.sqrt(bd[k - 1])
