@@ -100,17 +100,16 @@ def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab, block=12
     by_n = (ny + block - 1) // block
     # the neighbours' blocks must hold the whole reach
     assert rx <= block
-    # bucket the points by (slab, block x, block y): a counting sort
+    # bucket the points by (slab, block x, block y): a counting sort (the
+    # buckets are let go before the cells, kept in 32 bits, are laid out: this
+    # runs on every point of a full-resolution cloud)
     nb_ = ns * bx_n * by_n
-    ci = np.empty(n, np.int64)
-    cj = np.empty(n, np.int64)
     bid = np.empty(n, np.int64)
     cnt = np.zeros(nb_ + 1, np.int64)
     for p in range(n):
         i = int((pts[p, 0] - x0) / cell_xy)
         j = int((pts[p, 1] - y0) / cell_xy)
         sl = min(int((pts[p, 2] - z0) / (nzs * cell_z)), ns - 1)
-        ci[p], cj[p] = i, j
         bid[p] = (sl * bx_n + i // block) * by_n + j // block
         cnt[bid[p] + 1] += 1
     for b in range(nb_):
@@ -120,14 +119,18 @@ def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab, block=12
     for p in range(n):
         order[fill[bid[p]]] = p
         fill[bid[p]] += 1
+    bid = np.empty(0, np.int64)  # (rebinding lets the buckets go)
+    fill = np.empty(0, np.int64)
     # the cells, heights and kinds in bucket order: every bucket is read by the
     # 27 around it, so it is read in one sweep, not through the permutation
-    oc = np.empty((n, 2), np.int64)
+    oc = np.empty((n, 2), np.int32)
     oz = np.empty(n, np.float32)
     ok = np.empty(n, np.int8)
     for t in range(n):
         p = order[t]
-        oc[t, 0], oc[t, 1], oz[t], ok[t] = ci[p], cj[p], pts[p, 2], kind[p]
+        oc[t, 0] = int((pts[p, 0] - x0) / cell_xy)
+        oc[t, 1] = int((pts[p, 1] - y0) / cell_xy)
+        oz[t], ok[t] = pts[p, 2], kind[p]
     wx = min(block, nx) + 2 * rx
     wy = min(block, ny) + 2 * rx
     S = np.zeros((3, wx + 1, wy + 1, nz + 1), np.int32)
