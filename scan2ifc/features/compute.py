@@ -278,13 +278,14 @@ def _bounds(X):
     return lo, hi
 
 
-def _knn_cell(L, k):
+def _knn_cell(L, k, lo, hi):
     """A grid cell about as wide as the distance to a point's k-th nearest
     neighbour on a surface: the typical point's cell count on a trial grid
-    gives the surface density. Only speed depends on it (the search is exact)."""
-    lo, hi = _bounds(L)
+    gives the surface density (``lo``, ``hi``: L's bounds). Only speed depends
+    on it (the search is exact)."""
     t = max(float(np.prod(np.maximum(hi - lo, 1e-3)) / max(len(L), 1)) ** (1 / 3), 1e-4)
-    keys = K.grid_keys(L, lo - t, 1.0 / t, int((hi[0] - lo[0]) / t) + 3, (int((hi[0] - lo[0]) / t) + 3) * (int((hi[1] - lo[1]) / t) + 3))
+    nx, ny = (int(e / t) + 3 for e in (hi - lo)[:2])
+    keys = K.grid_keys(L, lo - t, 1.0 / t, nx, nx * ny)
     counts = np.diff(K.run_bounds(keys[K.stable_argsort(keys)]))
     typical = float(np.quantile(np.repeat(counts, counts), 0.5)) if len(counts) else 1.0
     return 2.0 * t * math.sqrt(k / (math.pi * max(typical, 1.0)))
@@ -298,9 +299,11 @@ def knn_neighbours(L: np.ndarray, Q: np.ndarray, k: int, chunk_size: int = 1_000
     (b - a, k) float64 ascending Euclidean distances, ``nbr`` (b - a, k) int64
     indices into ``L`` (-1 where ``L`` holds fewer than ``k`` points).
     """
-    cell = _knn_cell(L, k)
-    lo = np.minimum(_bounds(L)[0], _bounds(Q)[0]) - cell
-    hi = np.maximum(_bounds(L)[1], _bounds(Q)[1])
+    l_lo, l_hi = _bounds(L)
+    q_lo, q_hi = (l_lo, l_hi) if Q is L else _bounds(Q)
+    cell = _knn_cell(L, k, l_lo, l_hi)
+    lo = np.minimum(l_lo, q_lo) - cell
+    hi = np.maximum(l_hi, q_hi)
     inv = 1.0 / cell
     nx, ny, nz = (int(e) + 2 for e in (hi - lo) * inv)
     lkeys = K.grid_keys(L, lo, inv, nx, nx * ny)
