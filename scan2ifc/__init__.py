@@ -16,6 +16,10 @@ from __future__ import annotations
 import logging
 from importlib.metadata import PackageNotFoundError, version as _version
 
+from . import _jit
+
+_jit.configure()  # before any module of ours imports numba: the kernels' cache is per user
+
 from .errors import (  # noqa: F401
     ExtractionError,
     ModelError,

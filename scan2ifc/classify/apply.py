@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._jit import notice_if_cold
 from ..errors import ModelError, check_param
 from ..types import Classification, PointCloud
 from .model import PointClassifier, config_from_names, feature_mismatch, load_model
@@ -107,6 +108,7 @@ def classify_cloud(
         smooth = own is not None
     if smooth_radius is None:
         smooth_radius = float(own) if own else 0.1
+    notice_if_cold()
     from ..features import compute_voxel_features
 
     cfg = model_feature_config(model)

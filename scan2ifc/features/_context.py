@@ -11,6 +11,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ._kernels import heap_argsort
+
 
 @nb.njit(cache=True)
 def column_runs(z, order, bounds, gap):
@@ -37,7 +39,7 @@ def column_runs(z, order, bounds, gap):
             k += 1
         if k == 0:
             continue
-        srt = np.argsort(zz[:k])
+        srt = heap_argsort(zz[:k])  # ties in any order: a run's height is the same
         s = 0
         for t in range(1, k + 1):
             if t == k or zz[srt[t]] - zz[srt[t - 1]] > gap:

@@ -512,6 +512,83 @@ def run_bounds(sorted_keys):
     return out
 
 
+# Small sorting and selection kernels of our own: numba's np.partition, np.sort and
+# np.argsort are compiled anew for every dtype and cost ~10 s of the first run's
+# compilation (np.partition alone ~6 s, through np.unique); these compile in a
+# fraction of that and give the same values (a k-th order statistic and a sorted
+# run are unique; the one stable use keeps a stable sort).
+@nb.njit(cache=True)
+def _select(vals, k):
+    """The ``k``-th smallest value of ``vals`` (0-based); reorders ``vals`` in place (quickselect)."""
+    lo = 0
+    hi = len(vals) - 1
+    while lo < hi:
+        pivot = vals[(lo + hi) // 2]
+        i = lo
+        j = hi
+        while i <= j:
+            while vals[i] < pivot:
+                i += 1
+            while vals[j] > pivot:
+                j -= 1
+            if i <= j:
+                vals[i], vals[j] = vals[j], vals[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return vals[k]
+
+
+@nb.njit(cache=True)
+def _sift_down(v, order, start, end):
+    root = start
+    while True:
+        child = 2 * root + 1
+        if child > end:
+            return
+        if child + 1 <= end and v[order[child]] < v[order[child + 1]]:
+            child += 1
+        if v[order[root]] < v[order[child]]:
+            order[root], order[child] = order[child], order[root]
+            root = child
+        else:
+            return
+
+
+@nb.njit(cache=True)
+def heap_argsort(v):
+    """Indices that sort ``v`` ascending (heapsort: not stable; ties in any order)."""
+    n = len(v)
+    order = np.arange(n)
+    for start in range((n - 2) // 2, -1, -1):
+        _sift_down(v, order, start, n - 1)
+    for end in range(n - 1, 0, -1):
+        order[0], order[end] = order[end], order[0]
+        _sift_down(v, order, 0, end - 1)
+    return order
+
+
+@nb.njit(cache=True)
+def _stable_small_argsort(keys):
+    """``np.argsort(keys, kind="stable")`` for a short run (insertion sort)."""
+    n = len(keys)
+    order = np.arange(n)
+    for t in range(1, n):
+        o = order[t]
+        key = keys[o]
+        u = t - 1
+        while u >= 0 and keys[order[u]] > key:
+            order[u + 1] = order[u]
+            u -= 1
+        order[u + 1] = o
+    return order
+
+
 @nb.njit(cache=True)
 def column_quantiles(z, order, bounds, q):
     """Robust low and high z of each column: the ``q`` and ``1 - q`` order statistics.
@@ -541,10 +618,8 @@ def column_quantiles(z, order, bounds, q):
         vals = np.empty(b - a, np.float32)
         for t in range(a, b):
             vals[t - a] = z[order[t]]
-        vals = np.partition(vals, k)
-        lo[i] = vals[k]
-        vals = np.partition(vals, b - a - 1 - k)
-        hi[i] = vals[b - a - 1 - k]
+        lo[i] = _select(vals, k)
+        hi[i] = _select(vals, b - a - 1 - k)
     return lo, hi
 
 
@@ -632,7 +707,8 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap, zsorted=False):
                 hz[k] = z[order[t]]
                 k += 1
         if k - hstart[i] > 1 and not zsorted:
-            hz[hstart[i]:k] = np.sort(hz[hstart[i]:k])
+            run = hz[hstart[i]:k]
+            hz[hstart[i]:k] = run[heap_argsort(run)]
     hstart[nc] = k
     nbr = np.empty(9, np.int64)
     pa = np.empty(9, np.int64)
@@ -656,7 +732,7 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap, zsorted=False):
         zs = np.empty(b - a, np.float32)
         for t in range(b - a):
             zs[t] = z[pts[t]]
-        for t in (np.arange(b - a) if zsorted else np.argsort(zs)):
+        for t in (np.arange(b - a) if zsorted else heap_argsort(zs)):
             p = pts[t]
             zi = zs[t]
             hi_z = zi + tol
@@ -710,7 +786,7 @@ def _radix_argsort(keys, idx):
         sub = np.empty(n, np.int64)
         for t in range(n):
             sub[t] = keys[idx[t]]
-        o = np.argsort(sub, kind="mergesort")
+        o = _stable_small_argsort(sub)
         return idx[o]
     digit = 11
     nbuck = 1 << digit

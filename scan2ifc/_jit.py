@@ -1,0 +1,94 @@
+"""Where numba keeps the compiled kernels, and the notice while it compiles them.
+
+Numba's default cache sits in ``__pycache__`` beside the sources. For an
+installed package that is inside ``site-packages``: a folder the user may not
+write, and files pip does not know about, so ``pip uninstall`` (or an
+editable install over a plain one) leaves ``site-packages/scan2ifc/`` behind as
+an empty namespace package that shadows the real one. The cache therefore goes
+to a per-user folder instead:
+
+1. ``$SCAN2IFC_CACHE_DIR`` when set;
+2. else ``$NUMBA_CACHE_DIR`` when the user set it for numba in general;
+3. else ``$XDG_CACHE_HOME/scan2ifc/numba`` (``~/.cache/scan2ifc/numba``);
+4. a folder under the system's temp directory when none of those is writable.
+
+:func:`configure` runs when :mod:`scan2ifc` is imported, before any module of
+ours imports numba; if numba was imported earlier (a notebook), its live
+configuration is set as well, which it reads when each kernel is decorated.
+"""
+
+from __future__ import annotations
+
+import glob
+import logging
+import os
+import sys
+import tempfile
+
+ENV = "SCAN2IFC_CACHE_DIR"
+
+log = logging.getLogger(__name__)
+
+# the first kernel a classification compiles; its cache index tells a warm cache from a cold one
+_PROBE_MODULE = "features/_kernels.py"
+_PROBE_KERNEL = "_kernels.radius_kernel-*.nbi"
+
+_notified = False
+
+
+def default_cache_dir() -> str:
+    """The per-user cache folder, before any fallback."""
+    if os.environ.get(ENV):
+        return os.environ[ENV]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return os.environ["NUMBA_CACHE_DIR"]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "scan2ifc", "numba")
+
+
+def _writable(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(path, os.W_OK | os.X_OK)
+
+
+def configure() -> str:
+    """Point numba's cache at the per-user folder; return that folder."""
+    path = default_cache_dir()
+    if not _writable(path):
+        uid = os.getuid() if hasattr(os, "getuid") else "user"
+        path = os.path.join(tempfile.gettempdir(), f"scan2ifc-{uid}", "numba")
+        _writable(path)
+    os.environ["NUMBA_CACHE_DIR"] = path  # inherited by worker processes (batch, tiling)
+    config = sys.modules.get("numba.core.config")
+    if config is not None:
+        config.CACHE_DIR = path
+    return path
+
+
+def cache_is_warm() -> bool:
+    """Whether the feature kernels of this installation are already compiled in the cache."""
+    path = os.environ.get("NUMBA_CACHE_DIR") or default_cache_dir()
+    source = os.path.join(os.path.dirname(os.path.abspath(__file__)), _PROBE_MODULE)
+    try:
+        from numba.core.caching import _CacheLocator
+
+        sub = _CacheLocator.get_suitable_cache_subpath(source)
+    except Exception:  # a numba without this helper: look anywhere in the cache
+        sub = "*"
+    return bool(glob.glob(os.path.join(path, sub, _PROBE_KERNEL)))
+
+
+def notice_if_cold() -> None:
+    """Say once, before the first compilation, that the kernels are being compiled."""
+    global _notified
+    if _notified:
+        return
+    _notified = True
+    if not cache_is_warm():
+        log.warning(
+            "first run: compiling the point-feature and classifier kernels (once, about 20 s; "
+            "cached in %s)", os.environ.get("NUMBA_CACHE_DIR") or default_cache_dir(),
+        )
