@@ -22,6 +22,7 @@ from __future__ import annotations
 import glob
 import logging
 import os
+import subprocess
 import sys
 import tempfile
 
@@ -81,14 +82,25 @@ def cache_is_warm() -> bool:
     return bool(glob.glob(os.path.join(path, sub, _PROBE_KERNEL)))
 
 
-def notice_if_cold() -> None:
-    """Say once, before the first compilation, that the kernels are being compiled."""
+def notice_if_cold(warm_ahead: bool = True) -> None:
+    """Say once, before the first compilation, that the kernels are being compiled.
+
+    With ``warm_ahead`` (and more than one core), a second process compiles the
+    classifier's last kernels meanwhile (:mod:`scan2ifc.classify.warm`).
+    """
     global _notified
     if _notified:
         return
     _notified = True
-    if not cache_is_warm():
-        log.warning(
-            "first run: compiling the point-feature and classifier kernels (once, about 20 s; "
-            "cached in %s)", os.environ.get("NUMBA_CACHE_DIR") or default_cache_dir(),
-        )
+    if cache_is_warm():
+        return
+    log.warning(
+        "first run: compiling the point-feature and classifier kernels (once, about 20 s; "
+        "cached in %s)", os.environ.get("NUMBA_CACHE_DIR") or default_cache_dir(),
+    )
+    if warm_ahead and (os.cpu_count() or 1) > 1 and not os.environ.get("SCAN2IFC_NO_WARM_AHEAD"):
+        try:
+            subprocess.Popen([sys.executable, "-m", "scan2ifc.classify.warm"], stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        except OSError:  # no second process: this one compiles everything, as it would anyway
+            pass

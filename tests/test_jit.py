@@ -71,3 +71,21 @@ def test_compiled_kernels_land_in_the_cache_not_the_package(tmp_path):
     assert res.stdout.strip() in ("True", "False")
     assert list(cache.rglob("_kernels.heap_argsort-*.nbi"))
     assert set((ROOT / "scan2ifc" / "features").rglob("*heap_argsort*")) == before
+
+
+def test_warm_ahead_compiles_the_very_signatures_classification_uses():
+    """The second process's kernels are the ones the classification then finds in the cache."""
+    from scan2ifc.classify import forest, smooth
+    from scan2ifc.classify.warm import warm_default_model
+
+    warm_default_model()
+    sigs = {k: set(d.signatures) for k, d in (("predict", forest._predict_classes), ("winner", smooth._winner_kernel))}
+    assert all(sigs.values())
+    import scan2ifc
+    from scan2ifc.classify import classify_cloud
+
+    cloud = scan2ifc.read(str(ROOT / "samples" / "straight.laz"))
+    classify_cloud(scan2ifc.PointCloud(cloud.xyz[::50].copy(), {}, cloud.offset, "straight"))
+    # no new signature was compiled for the real run: the warm-up's were the right ones
+    assert set(forest._predict_classes.signatures) == sigs["predict"]
+    assert set(smooth._winner_kernel.signatures) == sigs["winner"]
