@@ -7,6 +7,12 @@ stage's time, points/s and peak RSS, and the cost per million points relative to
 
     python benchmarks/bench_pipeline.py                 # 1 2 5 10 20 M
     python benchmarks/bench_pipeline.py --sizes 1 2     # quicker
+    python benchmarks/bench_pipeline.py --sizes 2 --two-stairs --mode mobile
+    python benchmarks/bench_pipeline.py --first-run     # also: the README's sample in an empty kernel cache
+
+``--first-run`` runs the README's main command on ``samples/half_turn.laz`` twice in fresh processes:
+first with an empty kernel cache (``SCAN2IFC_CACHE_DIR`` set to a new folder: what a new user waits,
+compilation included), then again with that cache warm (the baseline, same data, same run).
 """
 
 from __future__ import annotations
@@ -31,12 +37,32 @@ print(json.dumps({"timings": dict(r.timings), "wall": wall, "points": r.point_co
 """
 
 
-def make_scan(n_points: int, path: Path, seed: int) -> float:
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def first_run(tmp: Path) -> None:
+    """The README's command on the sample with an empty kernel cache, then warm."""
+    import os
+
+    cache = tmp / "kernel-cache"
+    env = {**os.environ, "SCAN2IFC_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, "-m", "scan2ifc", str(ROOT / "samples" / "half_turn.laz"), "-o", str(tmp / "first.ifc")]
+    walls = []
+    for label in ("empty cache (first run)", "warm cache (baseline)"):
+        t = time.perf_counter()
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        walls.append(time.perf_counter() - t)
+        stage = [ln.strip() for ln in out.stdout.splitlines() if ln.strip().startswith("time:")]
+        print(f"  {label:<26} {walls[-1]:6.1f} s  exit {out.returncode}  {stage[0] if stage else ''}")
+    print(f"  first run / warm run: {walls[0] / walls[1]:.2f}x; compilation costs {walls[0] - walls[1]:.1f} s")
+
+
+def make_scan(n_points: int, path: Path, seed: int, two_stairs: bool = False, mode: str = "tls") -> float:
     from scan2ifc.io import write
     from scan2ifc.synth import simulate
 
     t = time.perf_counter()
-    scan = simulate(stair_type="half_turn", seed=seed, n_points=n_points, noise=0.002)
+    scan = simulate(stair_type="half_turn", seed=seed, n_points=n_points, noise=0.002, two_stairs=two_stairs, mode=mode)
     write(scan.cloud, path)
     return time.perf_counter() - t
 
@@ -45,13 +71,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=float, nargs="+", default=[1, 2, 5, 10, 20], help="millions of points")
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--two-stairs", action="store_true", help="a second stairwell across the corridor")
+    ap.add_argument("--mode", default="tls", choices=("tls", "mobile"), help="virtual scanner")
+    ap.add_argument("--first-run", action="store_true", help="also time the README's command on a cold kernel cache")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        if args.first_run:
+            print("README's main command on samples/half_turn.laz:")
+            first_run(Path(tmp))
         for m in args.sizes:
             n = int(m * 1e6)
             scan = Path(tmp) / f"scan_{m:g}M.ply"
-            gen = make_scan(n, scan, args.seed)
+            gen = make_scan(n, scan, args.seed, args.two_stairs, args.mode)
             out = subprocess.run(
                 [sys.executable, "-c", CHILD, str(scan), str(Path(tmp) / "out.ifc")],
                 capture_output=True, text=True,
