@@ -218,6 +218,7 @@ class PipelineResult:
     peak_memory_mb: float
     outputs: Mapping[str, str] = field(default_factory=dict)
     rotation: Any = None
+    merge: Any = None  # scan2ifc.ifc.merge.MergeResult of an ``into`` run
 
 
 def _peak_rss_mb() -> float:
@@ -257,6 +258,8 @@ def run_pipeline(
     json_path: str | os.PathLike | None = None,
     report: str | os.PathLike | None = None,
     read_options: Mapping[str, Any] | None = None,
+    bcf: str | os.PathLike | None = None,
+    into: str | os.PathLike | None = None,
 ) -> PipelineResult:
     """Scan to IFC: read, level, classify, extract, fit, check, write.
 
@@ -271,6 +274,9 @@ def run_pipeline(
     units : unit of the scan's coordinates (default: the [pipeline] section, ``auto``)
     seed : seed for everything random
     xlsx, dyn, json_path, report : optional exports
+    bcf : BCF file of the failing and indeterminate checks, about the elements of ``output``
+    into : an existing IFC model: ``output`` is then that model with the stairs added
+        (see :func:`scan2ifc.ifc.merge.merge_into`; a stair it already has is reported, not added)
 
     Raises
     ------
@@ -328,13 +334,28 @@ def run_pipeline(
     _warn_implausible(stairs, source)
 
     outputs: dict[str, str] = {}
+    merged = None
     with timed("write", timings):
         if output is not None:
             from .rules import results_to_rows
 
             check_rows = [results_to_rows(c) for c in checks]
-            _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
+            if into is None:
+                _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
+            else:
+                from .ifc.merge import merge_into
+
+                merged = merge_into(into, models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud))
             outputs["ifc"] = str(output)
+        if bcf is not None:
+            from .export.bcf import export_bcf
+            from .ifc.locate import stair_targets
+
+            if output is None:
+                raise ParameterError("The 'bcf' parameter of run_pipeline needs an output IFC file. Got output=None instead.")
+            targets = merged.targets if into is not None else stair_targets(output)
+            export_bcf(bcf, output, list(zip(targets, checks)))
+            outputs["bcf"] = str(bcf)
         if json_path is not None:
             _write_json(json_path, stairs, models, checks, source)
             outputs["json"] = str(json_path)
@@ -360,6 +381,7 @@ def run_pipeline(
         peak_memory_mb=_peak_rss_mb(),
         outputs=outputs,
         rotation=rotation,
+        merge=merged,
     )
     if report is not None:
         from .report import render_report
@@ -485,6 +507,8 @@ def summary_lines(result: PipelineResult) -> list[str]:
             status = getattr(r, "status", None) or r.get("status")
             counts[status] = counts.get(status, 0) + 1
         lines.append("    checks: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+    if result.merge is not None:
+        lines += result.merge.summary_lines()
     t = ", ".join(f"{k} {v:.1f}s" for k, v in result.timings.items())
     lines.append(f"  time: {t}; peak memory {result.peak_memory_mb:.0f} MB")
     return lines

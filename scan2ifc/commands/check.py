@@ -17,6 +17,7 @@ def add_arguments(parser) -> None:
                         help=f"a code to check ({', '.join(codes)}, or a code .json); repeatable; "
                              f"default: {' '.join(DEFAULT_CODES)}")
     parser.add_argument("--json", metavar="OUT.json", help="write the report as JSON (lengths in metres)")
+    parser.add_argument("--bcf", metavar="OUT.bcfzip", help="IFC: write the failing and indeterminate rules as BCF issues")
     parser.add_argument("--coverage", type=float, default=2.0,
                         help="coverage factor k: indeterminate when value +- k sigma straddles a limit (default 2)")
     parser.add_argument("--no-constraints", action="store_true", help="skip the model's own constraints")
@@ -48,4 +49,8 @@ def run(args) -> int:
           f"{s['indeterminate']} indeterminate")
     if args.json:
         write_text(args.json, json.dumps(report, indent=2))
+    if args.bcf:
+        from ..export.bcf import export_check_bcf
+
+        export_check_bcf(args.bcf, args.file, checks)
     return 1 if report["status"] == "fail" else 0

@@ -15,6 +15,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dyn", help="also write the Dynamo graph that reads the Excel sheet")
     parser.add_argument("--json", dest="json_path", help="also write the measured parameters as JSON")
     parser.add_argument("--report", help="also write an HTML report with figures")
+    parser.add_argument("--bcf", help="also write the failing and indeterminate checks as BCF issues (.bcfzip)")
+    parser.add_argument("--into", metavar="MODEL.ifc",
+                        help="add the stairs to this IFC2X3 / IFC4 model (written to -o; the model itself is not changed)")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--template", help="force a stair template (name or file)")
     parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
@@ -42,6 +45,8 @@ def run(args) -> int:
         json_path=args.json_path,
         report=args.report,
         read_options=read_kwargs(args),
+        bcf=args.bcf,
+        into=args.into,
     )
     if not args.quiet:
         print("\n".join(summary_lines(result)))
