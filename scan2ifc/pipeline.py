@@ -335,6 +335,8 @@ def run_pipeline(
 
     outputs: dict[str, str] = {}
     merged = None
+    if into is not None and output is None:
+        raise ParameterError("The 'into' parameter of run_pipeline needs an output IFC file. Got output=None instead.")
     with timed("write", timings):
         if output is not None:
             from .rules import results_to_rows

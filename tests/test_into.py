@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -228,3 +229,64 @@ def test_the_model_itself_is_never_the_output(tmp_path):
     with pytest.raises(ParameterError, match="never changed"):
         merge_into(copy, [_straight((30.0, 30.0, 0.0), (1.0, 0.0))], copy)
     assert copy.read_bytes() == src.read_bytes()
+
+
+# --------------------------------------------------------------------------- end to end
+@pytest.mark.slow
+def test_cli_into_a_georeferenced_model(tmp_path):
+    """``scan2ifc samples/straight.laz --into model.ifc -o out.ifc --bcf issues.bcfzip``, then the same stair again.
+
+    The sample scan is in survey coordinates (E 135181, N 291777, floor at 36.594 m); the
+    model, IfcOpenHouse in millimetres, is georeferenced so that its storey at 0 is that
+    floor and the scan lands about 20 m beside the house.
+    """
+    import json
+
+    import ifcopenshell.api.georeference
+
+    from scan2ifc.cli import main
+    from scan2ifc.types import stair_model_from_dict
+
+    pytest.importorskip("bcf.bcfxml", reason="bcf-client (IfcOpenShell's BCF library) is not installed")
+    import bcf.bcfxml
+
+    scan = Path(__file__).resolve().parents[1] / "samples" / "straight.laz"
+    truth = json.loads(scan.with_suffix("").with_suffix(".truth.json").read_text())
+    east, north, floor = truth["scene"]["offset"]
+    src = shared_file("web-ifc-tests", "IfcOpenHouse_IFC4.ifc")
+    f = ifcopenshell.open(str(src))
+    ifcopenshell.api.georeference.add_georeferencing(f)
+    ifcopenshell.api.georeference.edit_georeferencing(f, coordinate_operation={
+        "Eastings": (east - 20.0) * 1000, "Northings": (north - 20.0) * 1000, "OrthogonalHeight": floor * 1000,
+        "XAxisAbscissa": 1.0, "XAxisOrdinate": 0.0, "Scale": 1.0})
+    model = tmp_path / "house_geo.ifc"
+    f.write(str(model))
+    before, errors = _snapshot(ifcopenshell.open(str(model))), _errors(ifcopenshell.open(str(model)))
+
+    out, issues, js = tmp_path / "house+stair.ifc", tmp_path / "issues.bcfzip", tmp_path / "stair.json"
+    rc = main([str(scan), "--into", str(model), "-o", str(out), "--bcf", str(issues), "--json", str(js),
+               "--code", "din18065-general"])
+    doc = json.loads(js.read_text())
+    statuses = [r["status"] for r in doc["checks"][0]]
+    assert rc == (1 if "fail" in statuses else 0)
+    merged = ifcopenshell.open(str(out))
+    _unchanged(before, merged)
+    assert _errors(merged) - errors == set()
+    (new,) = [s for s in merged.by_type("IfcStair")]
+    storey = ue.get_container(new)
+    assert storey.GlobalId in {s.GlobalId for s in f.by_type("IfcBuildingStorey")}  # the model's own storey at 0
+    # the BCF topics point at the added stair's elements
+    b = bcf.bcfxml.load(issues)
+    topics = dict(b.topics)
+    assert len(topics) == sum(s != "pass" for s in statuses)
+    ours = {new.GlobalId} | {p.GlobalId for p in ue.get_decomposition(new)}
+    for t in topics.values():
+        for vp in t.viewpoints.values():
+            assert set(vp.get_selected_guids()) <= ours
+    b.close()
+
+    # adding the same scan again: the stair is recognised, not duplicated, and agrees with itself
+    models = [stair_model_from_dict(m) for m in doc["models"]]
+    again = merge_into(out, models, tmp_path / "again.ifc", guid_seed="again")
+    assert not again.added and [r.global_id for r in again.recognised] == [new.GlobalId]
+    assert again.recognised[0].agrees
