@@ -283,6 +283,9 @@ def run_pipeline(
     NoStairFound
         when no staircase is found; nothing is written then.
     """
+    for name, value in (("into", into), ("bcf", bcf)):
+        if value is not None and output is None:
+            raise ParameterError(f"The {name!r} parameter of run_pipeline needs an output IFC file. Got output=None instead.")
     cfg = load_config(config, None) if not isinstance(config, Mapping) else load_config(None, config)
     pipe = cfg["pipeline"]
     if units is not None:
@@ -335,8 +338,6 @@ def run_pipeline(
 
     outputs: dict[str, str] = {}
     merged = None
-    if into is not None and output is None:
-        raise ParameterError("The 'into' parameter of run_pipeline needs an output IFC file. Got output=None instead.")
     with timed("write", timings):
         if output is not None:
             from .rules import results_to_rows
@@ -353,8 +354,6 @@ def run_pipeline(
             from .export.bcf import export_bcf
             from .ifc.locate import stair_targets
 
-            if output is None:
-                raise ParameterError("The 'bcf' parameter of run_pipeline needs an output IFC file. Got output=None instead.")
             targets = merged.targets if into is not None else stair_targets(output)
             export_bcf(bcf, output, list(zip(targets, checks)))
             outputs["bcf"] = str(bcf)

@@ -8,19 +8,19 @@ from __future__ import annotations
 
 import uuid
 
+import bcf.bcfxml as bcf_client
+import ifcopenshell
+import ifcopenshell.util.element
 import numpy as np
 import pytest
+from conftest import shared_file
 
-bcf_client = pytest.importorskip("bcf.bcfxml", reason="bcf-client (IfcOpenShell's BCF library) is not installed")
-import ifcopenshell  # noqa: E402
-
-from conftest import shared_file  # noqa: E402
-from scan2ifc.cli import main  # noqa: E402
-from scan2ifc.export.bcf import NAMESPACE, camera, export_bcf  # noqa: E402
-from scan2ifc.ifc import write_ifc  # noqa: E402
-from scan2ifc.ifc.locate import element_boxes, stair_targets  # noqa: E402
-from scan2ifc.rules import check_rules, results_to_rows  # noqa: E402
-from scan2ifc.types import FlightModel, LandingModel, StairModel  # noqa: E402
+from scan2ifc.cli import main
+from scan2ifc.export.bcf import NAMESPACE, camera, export_bcf
+from scan2ifc.ifc import write_ifc
+from scan2ifc.ifc.locate import element_boxes, stair_targets
+from scan2ifc.rules import check_rules, results_to_rows
+from scan2ifc.types import FlightModel, LandingModel, StairModel
 
 CODES = ["din18065-general"]
 
@@ -114,7 +114,7 @@ def test_viewpoints_look_at_the_element(written, tmp_path):
 
 
 def test_camera_fits_the_box():
-    pos, d, up = camera(((0.0, 0.0, 0.0), (4.0, 2.0, 3.0)))
+    pos, d, _ = camera(((0.0, 0.0, 0.0), (4.0, 2.0, 3.0)))
     centre = np.array([2.0, 1.0, 1.5])
     assert np.allclose(pos + np.linalg.norm(centre - pos) * d, centre)
     assert np.linalg.norm(centre - pos) > np.linalg.norm([4.0, 2.0, 3.0])  # radius / sin 30 deg = the diagonal

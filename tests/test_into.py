@@ -14,15 +14,14 @@ import hashlib
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 import ifcopenshell
 import ifcopenshell.util.element as ue
 import ifcopenshell.util.placement as up
 import ifcopenshell.validate
-
+import numpy as np
+import pytest
 from conftest import shared_file
+
 from scan2ifc.errors import ParameterError
 from scan2ifc.ifc.locate import element_boxes
 from scan2ifc.ifc.merge import merge_into
@@ -242,13 +241,11 @@ def test_cli_into_a_georeferenced_model(tmp_path):
     """
     import json
 
+    import bcf.bcfxml
     import ifcopenshell.api.georeference
 
     from scan2ifc.cli import main
     from scan2ifc.types import stair_model_from_dict
-
-    pytest.importorskip("bcf.bcfxml", reason="bcf-client (IfcOpenShell's BCF library) is not installed")
-    import bcf.bcfxml
 
     scan = Path(__file__).resolve().parents[1] / "samples" / "straight.laz"
     truth = json.loads(scan.with_suffix("").with_suffix(".truth.json").read_text())

@@ -35,11 +35,21 @@ import math
 import os
 import uuid
 import zipfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
+from bcf.v2 import model as mdl
+from bcf.v2.bcfxml import BcfXml
+from bcf.v2.topic import TopicHandler
+from bcf.v2.visinfo import (
+    VisualizationInfoHandler,
+    build_camera_from_vectors,
+    build_components,
+)
+from bcf.xml_parser import XmlParserSerializer
+from xsdata.models.datatype import XmlDateTime
 
 from ..atomic import atomic_path
 from ..errors import ParameterError, WriteError
@@ -174,13 +184,6 @@ def write_bcf(path: str | os.PathLike, issues: Sequence[Issue], *, boxes: Mappin
     model_file, project_guid : the IFC file the issues are about and its IfcProject
         GlobalId, recorded in each topic's header so a viewer can tell the model.
     """
-    from bcf.v2 import model as mdl
-    from bcf.v2.bcfxml import BcfXml
-    from bcf.v2.topic import TopicHandler
-    from bcf.v2.visinfo import VisualizationInfoHandler, build_camera_from_vectors, build_components
-    from bcf.xml_parser import XmlParserSerializer
-    from xsdata.models.datatype import XmlDateTime
-
     boxes = boxes or {}
     when = XmlDateTime.from_datetime(_when())
     xml = XmlParserSerializer()

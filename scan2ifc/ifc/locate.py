@@ -14,8 +14,8 @@ viewpoint's camera at it. Boxes are axis-aligned, in the file's world
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 

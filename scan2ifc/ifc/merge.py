@@ -46,11 +46,10 @@ import logging
 import math
 import os
 import uuid
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
-
-import numpy as np
+from typing import Any
 
 import ifcopenshell
 import ifcopenshell.guid
@@ -59,6 +58,7 @@ import ifcopenshell.util.placement
 import ifcopenshell.util.representation
 import ifcopenshell.util.schema
 import ifcopenshell.util.unit
+import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import ParameterError, ReadError, WriteError, check_param
@@ -132,8 +132,8 @@ class MergeResult:
     targets: tuple[StairTarget, ...]
 
     def summary_lines(self) -> list[str]:
-        lines = [f"  into {Path(self.source).name} ({self.schema}, 1 unit = {self.unit_scale:g} m"
-                 f"{', georeferenced' if self.georeferenced else ''}) -> {self.output}"]
+        geo = ", georeferenced" if self.georeferenced else ""
+        lines = [f"  into {Path(self.source).name} ({self.schema}, 1 unit = {self.unit_scale:g} m{geo}) -> {self.output}"]
         for r in self.recognised:
             parts = []
             for c in r.comparisons:
@@ -289,7 +289,7 @@ def _overlap(a, b) -> float:
     h = min(a[3], b[3]) - max(a[1], b[1])
     if w <= 0 or h <= 0:
         return 0.0
-    area = lambda r: max((r[2] - r[0]) * (r[3] - r[1]), 1e-6)  # noqa: E731
+    area = lambda r: max((r[2] - r[0]) * (r[3] - r[1]), 1e-6)
     return w * h / min(area(a), area(b))
 
 
@@ -407,7 +407,7 @@ def _context(f, identifier: str, view: str):
         ctx = next((c for c in f.by_type("IfcGeometricRepresentationContext", include_subtypes=False)
                     if c.CoordinateSpaceDimension == 3), None)
     if ctx is None:
-        raise ReadError(f"the model has no 3D representation context to add a stair's geometry to")
+        raise ReadError("the model has no 3D representation context to add a stair's geometry to")
     return ctx
 
 
@@ -556,11 +556,7 @@ def _copy_stair(scratch, stair, f, migrator) -> list[str]:
     rels = {}
     for mid in members:
         for inv in scratch.get_inverse(scratch.by_id(mid)):
-            if inv.is_a("IfcRelAggregates") and inv.RelatingObject.id() in members:
-                rels[inv.id()] = inv
-            elif inv.is_a("IfcRelDefinesByProperties"):
-                rels[inv.id()] = inv
-            elif inv.is_a("IfcRelConnectsElements") and inv.RelatingElement.id() in members:
+            if inv.is_a("IfcRelAggregates") and inv.RelatingObject.id() in members or inv.is_a("IfcRelDefinesByProperties") or inv.is_a("IfcRelConnectsElements") and inv.RelatingElement.id() in members:
                 rels[inv.id()] = inv
     roots = [stair] + [rels[k] for k in sorted(rels)]
     # the Migrator reports attributes it cannot map on stdout; the few it cannot are set below
