@@ -170,3 +170,47 @@ def test_bcf_of_a_json_check_is_refused(tmp_path):
 
     with pytest.raises(ParameterError, match="IFC"):
         export_check_bcf(tmp_path / "x.bcfzip", tmp_path / "params.json", [])
+
+
+def test_targets_follow_the_models_and_their_flights(tmp_path):
+    """Two stairs in one file: each rule result goes to its own stair's flight, by the flight's Index."""
+    a, b = _half_turn(), _half_turn(riser=0.17, going=0.29)
+    b = StairModel(b.template, b.stair_type, b.turn,
+                   tuple(FlightModel(f.risers, f.treads, f.riser_height, f.going, f.width,
+                                     (f.start[0] + 10.0, f.start[1], f.start[2]), f.direction) for f in b.flights),
+                   tuple(LandingModel(l.elevation, tuple((x + 10.0, y) for x, y in l.outline), l.thickness,
+                                      l.flight_below, l.flight_above) for l in b.landings),
+                   b.storey_elevations)
+    ifc = tmp_path / "two.ifc"
+    write_ifc([a, b], ifc, guid_seed="two")
+    ta, tb = stair_targets(ifc)
+    model = ifcopenshell.open(str(ifc))
+    for target, m in ((ta, a), (tb, b)):
+        stair = model.by_guid(target.global_id)
+        assert target.element(None) == stair.GlobalId
+        for k, fl in enumerate(m.flights):
+            el = model.by_guid(target.element(k))
+            assert ifcopenshell.util.element.get_aggregate(el) == stair
+            box = element_boxes(ifc, [el.GlobalId])[el.GlobalId]
+            assert box[0][2] == pytest.approx(fl.start[2], abs=1e-6)  # flight k starts at its own height
+        assert target.element(len(m.flights)) == stair.GlobalId  # a flight the file lacks: the stair
+    assert {ta.global_id, *ta.flights}.isdisjoint({tb.global_id, *tb.flights})
+
+
+@pytest.mark.slow
+def test_run_writes_bcf_about_its_own_ifc(tmp_path):
+    """``scan2ifc samples/straight.laz -o stair.ifc --bcf issues.bcfzip``: one topic per rule that did not pass."""
+    import json
+    from pathlib import Path
+
+    scan = Path(__file__).resolve().parents[1] / "samples" / "straight.laz"
+    out, issues, js = tmp_path / "stair.ifc", tmp_path / "issues.bcfzip", tmp_path / "stair.json"
+    main([str(scan), "-o", str(out), "--bcf", str(issues), "--json", str(js), "--code", "ibc"])
+    statuses = [r["status"] for r in json.loads(js.read_text())["checks"][0]]
+    topics = _read(issues)
+    assert len(topics) == sum(s != "pass" for s in statuses) > 0
+    model = ifcopenshell.open(str(out))
+    for t in topics.values():
+        (vp,) = t.viewpoints.values()
+        assert model.by_guid(vp.get_selected_guids()[0]).is_a() in ("IfcStair", "IfcStairFlight")
+        assert vp.visualization_info.perspective_camera is not None

@@ -287,3 +287,12 @@ def test_cli_into_a_georeferenced_model(tmp_path):
     again = merge_into(out, models, tmp_path / "again.ifc", guid_seed="again")
     assert not again.added and [r.global_id for r in again.recognised] == [new.GlobalId]
     assert again.recognised[0].agrees
+
+
+def test_a_scan_far_from_the_model_is_warned_about(tmp_path, caplog):
+    """Survey coordinates into a model without georeferencing: added where told, with a warning."""
+    src = shared_file("web-ifc-tests", "IfcOpenHouse_IFC4.ifc")
+    with caplog.at_level("WARNING", logger="scan2ifc.ifc.merge"):
+        result = merge_into(src, [_straight((135181.0, 291777.0, 0.0), (1.0, 0.0))], tmp_path / "far.ifc")
+    assert len(result.added) == 1 and not result.georeferenced
+    assert "no IfcMapConversion" in caplog.text and "stair 1" in caplog.text

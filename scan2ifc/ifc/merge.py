@@ -73,6 +73,8 @@ SCHEMAS = ("IFC2X3", "IFC4", "IFC4X3")
 _NAMESPACE = uuid.UUID("3d6f1f52-2b1c-5e8a-9c0d-5ca2f1c1a70e")
 #: the owner history's date (seconds since 1970) when SOURCE_DATE_EPOCH is not set: 2000-01-01, the writer's
 _FIXED_EPOCH = 946684800
+#: metres; a stair farther than this from the model's origin is probably in other coordinates than the model
+_FAR = 2000.0
 #: measure types scaled from metres into the model's units, by the unit type that scales them
 _MEASURES = {"IfcLengthMeasure": "LENGTHUNIT", "IfcPositiveLengthMeasure": "LENGTHUNIT",
              "IfcNonNegativeLengthMeasure": "LENGTHUNIT", "IfcAreaMeasure": "AREAUNIT",
@@ -465,6 +467,13 @@ def _scale_measures(f, factors: Mapping[str, float]) -> None:
 def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, targets) -> list[AddedStair]:
     schema = f.schema
     local = [_to_local(m, conv) for m in models]
+    for i, m in zip(indices, local):
+        far = float(np.hypot(*m.flights[0].start[:2]))
+        if far > _FAR:
+            how = ("its IfcMapConversion does not bring the scan near it" if conv is not None else
+                   "it has no IfcMapConversion to map the scan's survey coordinates")
+            log.warning("stair %d lands %.0f m from the model's origin: is the scan in the model's coordinates? "
+                        "(%s)", i + 1, far, how)
     scratch = build_ifc(local, schema="IFC4X3" if schema == "IFC4X3" else "IFC4", offset=(0.0, 0.0, 0.0),
                         guid_seed=f"{seed}\x1finto", checks=checks)
     factors = {unit: 1.0 / (float(ifcopenshell.util.unit.calculate_unit_scale(f, unit)) or 1.0)
