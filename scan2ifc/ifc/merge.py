@@ -559,13 +559,37 @@ def _new_storey(f, building, elevation: float, scale: float, seed: str, owner):
     return storey
 
 
+def _copyable(scratch, rel, f, migrator) -> bool:
+    """Can ``rel`` go into ``f`` whole: nothing of the scratch model's spatial structure in it,
+    and every class of it known to ``f``'s schema (directly or through the Migrator's table)?"""
+    schema = ifcopenshell.ifcopenshell_wrapper.schema_by_name(f.schema_identifier)
+    for e in scratch.traverse(rel):
+        if e.is_a("IfcSpatialElement") or e.is_a("IfcSpatialStructureElement") or e.is_a("IfcProject"):
+            return False  # the containment, declarations: the model's own structure takes their place
+        if e.id() in migrator.migrated_ids:
+            continue
+        try:
+            schema.declaration_by_name(e.is_a())
+        except RuntimeError:
+            if not (f.schema == "IFC2X3" and migrator.class_4_to_2x3.get(e.is_a())):
+                log.info("%s has no %s: %s of the stair is not copied", f.schema, e.is_a(), rel.is_a())
+                return False
+    return True
+
+
 def _copy_stair(scratch, stair, f, migrator) -> list[str]:
-    """Copy ``stair``, its parts and their relationships (not its containment) into ``f``; their GlobalIds."""
+    """Copy ``stair``, its parts and their relationships (not its containment) into ``f``; their GlobalIds.
+
+    Every relationship of the stair and its parts is copied (aggregation, property and
+    quantity sets, connections, and types or materials where the writer makes them)
+    unless it reaches the scratch model's spatial structure or a class the model's
+    schema lacks (an IfcStairType in IFC2X3).
+    """
     members = {stair.id()} | {p.id() for p in _parts(stair)}
     rels = {}
     for mid in members:
         for inv in scratch.get_inverse(scratch.by_id(mid)):
-            if inv.is_a("IfcRelAggregates") and inv.RelatingObject.id() in members or inv.is_a("IfcRelDefinesByProperties") or inv.is_a("IfcRelConnectsElements") and inv.RelatingElement.id() in members:
+            if inv.is_a("IfcRelationship") and inv.id() not in rels and _copyable(scratch, inv, f, migrator):
                 rels[inv.id()] = inv
     roots = [stair] + [rels[k] for k in sorted(rels)]
     # the Migrator reports attributes it cannot map on stdout; the few it cannot are set below
@@ -574,10 +598,13 @@ def _copy_stair(scratch, stair, f, migrator) -> list[str]:
             migrator.migrate(ent, f)
     if f.schema == "IFC2X3":
         for mid in members:
-            old = scratch.by_id(mid)
+            old, new = scratch.by_id(mid), f.by_id(migrator.migrated_ids[mid])
+            # an IFC4 occurrence leaves its PredefinedType to its type, if it has one; IFC2X3 needs it here
+            kind = ifcopenshell.util.element.get_predefined_type(old)
             if old.is_a("IfcStairFlight"):
-                new = f.by_id(migrator.migrated_ids[mid])
                 new.NumberOfRiser = old.NumberOfRisers
-                new.ObjectType = new.ObjectType or old.PredefinedType  # IFC2X3 flights have no PredefinedType
+                new.ObjectType = new.ObjectType or kind  # IFC2X3 flights have no PredefinedType
+            elif old.is_a("IfcStair"):
+                new.ShapeType = new.ShapeType or kind or "NOTDEFINED"
     return [str(f.by_id(migrator.migrated_ids[e.id()]).GlobalId)
             for e in scratch.by_type("IfcRoot") if e.id() in migrator.migrated_ids]
