@@ -14,9 +14,9 @@ Each stage is also usable on its own from its subpackage (``scan2ifc.io``,
 from __future__ import annotations
 
 import logging
-from importlib.metadata import PackageNotFoundError, version as _version
 
 from . import _jit
+from ._version import __version__  # noqa: F401
 
 _jit.configure()  # before any module of ours imports numba: the kernels' cache is per user
 
@@ -41,11 +41,6 @@ from .types import (  # noqa: F401
     StairModel,
     StairParameters,
 )
-
-try:
-    __version__ = _version("scan2ifc")
-except PackageNotFoundError:  # running from a source tree without installing
-    __version__ = "0.0.0+unknown"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

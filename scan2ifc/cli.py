@@ -18,7 +18,7 @@ import pkgutil
 import sys
 import traceback
 
-from . import __version__
+from ._version import __version__
 from .errors import Scan2IfcError
 
 DEFAULT_COMMAND = "run"

@@ -36,6 +36,7 @@ from ..atomic import atomic_path
 from ..constants import Label
 from ..errors import ModelError, ParameterError, check_param
 from ..types import FeatureTable
+from .._version import __version__
 from . import forest
 
 log = logging.getLogger(__name__)
@@ -54,8 +55,6 @@ def _versions() -> dict:
     import numba
     import scipy
     import sklearn
-
-    from .. import __version__
 
     return {"scan2ifc": __version__, "numpy": np.__version__, "scikit-learn": sklearn.__version__,
             "scipy": scipy.__version__, "numba": numba.__version__}

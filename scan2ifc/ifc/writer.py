@@ -69,6 +69,7 @@ import ifcopenshell.api.spatial
 import ifcopenshell.api.unit
 import ifcopenshell.guid
 
+from .._version import __version__
 from ..atomic import atomic_path
 from ..errors import WriteError, check_param
 from ..stairs.templates import IFC_STAIR_TYPES, left_of, winder_geometry
@@ -417,14 +418,12 @@ def build_ifc(
                None if checks is None else checks[mi])
 
     b.finish_guids()
-    import scan2ifc
-
     hdr = f.header
     hdr.file_name.time_stamp = timestamp
     hdr.file_name.author = (author,)
     hdr.file_name.organization = (organization,)
     hdr.file_name.preprocessor_version = f"IfcOpenShell {ifcopenshell.version}"
-    hdr.file_name.originating_system = f"scan2ifc {scan2ifc.__version__}"
+    hdr.file_name.originating_system = f"scan2ifc {__version__}"
     hdr.file_name.authorization = ""
     hdr.file_description.description = ("ViewDefinition [DesignTransferView]",)
     return f

@@ -20,6 +20,7 @@ from ..atomic import write_text
 from ..errors import check_param
 from ..export import tables
 from ..types import Classification, PointCloud, StairModel, StairParameters
+from .._version import __version__
 from . import figures
 from .evaluate import _signed
 
@@ -226,8 +227,6 @@ def render_report(
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_e(title)}</title>"
              f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\"><style>{_CSS}</style></head><body><main>"]
     parts.append(f"<h1>{_e(title)}</h1>")
-    from .. import __version__
-
     parts.append(f'<p class="sub">scan2ifc {__version__} · {len(pairs)} staircase(s)'
                  + (f" · {len(cloud):,} points" if cloud is not None else "") + "</p>")
     cards = []
