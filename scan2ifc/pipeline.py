@@ -77,7 +77,7 @@ _RESERVED = {
     "extract": {"cloud", "labels"},
     "fit": {"params", "template"},
     "check": {"stair"},
-    "ifc": {"models", "path", "checks", "guid_seed"},
+    "ifc": {"models", "path", "checks", "guid_seed", "deviations"},
     "tile": {"scan", "model", "units", "level", "level_options", "classify_options", "read_options"},
 }
 
@@ -218,6 +218,7 @@ class PipelineResult:
     peak_memory_mb: float
     outputs: Mapping[str, str] = field(default_factory=dict)
     rotation: Any = None
+    deviations: tuple[Any, ...] = ()  # per model, a scan2ifc.deviation.StairDeviation
 
 
 def _peak_rss_mb() -> float:
@@ -257,6 +258,7 @@ def run_pipeline(
     json_path: str | os.PathLike | None = None,
     report: str | os.PathLike | None = None,
     read_options: Mapping[str, Any] | None = None,
+    deviation: str | os.PathLike | None = None,
 ) -> PipelineResult:
     """Scan to IFC: read, level, classify, extract, fit, check, write.
 
@@ -271,6 +273,8 @@ def run_pipeline(
     units : unit of the scan's coordinates (default: the [pipeline] section, ``auto``)
     seed : seed for everything random
     xlsx, dyn, json_path, report : optional exports
+    deviation : path of a point cloud (.laz, .ply, ...) to write the stair points to, with
+        their signed distance to the model as a ``deviation`` field (see :mod:`scan2ifc.deviation`)
 
     Raises
     ------
@@ -326,6 +330,10 @@ def run_pipeline(
     with timed("check", timings):
         checks = tuple(tuple(check(m, **_check_kwargs(cfg, codes))) for m in models)
     _warn_implausible(stairs, source)
+    from .deviation import stair_deviations
+
+    with timed("deviation", timings):
+        deviations = stair_deviations(cloud.xyz, labels, models)
 
     outputs: dict[str, str] = {}
     with timed("write", timings):
@@ -333,11 +341,18 @@ def run_pipeline(
             from .rules import results_to_rows
 
             check_rows = [results_to_rows(c) for c in checks]
-            _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
+            _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"],
+                          deviations=[d.ifc_properties(len(m.flights), len(m.landings)) for d, m in zip(deviations, models)])
             outputs["ifc"] = str(output)
         if json_path is not None:
-            _write_json(json_path, stairs, models, checks, source)
+            _write_json(json_path, stairs, models, checks, source, deviations)
             outputs["json"] = str(json_path)
+        if deviation is not None:
+            from .deviation import deviation_cloud
+            from .io import write
+
+            write(deviation_cloud(cloud, deviations), deviation)
+            outputs["deviation"] = str(deviation)
         if dyn is not None and xlsx is None:
             xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
         if xlsx is not None:
@@ -360,12 +375,14 @@ def run_pipeline(
         peak_memory_mb=_peak_rss_mb(),
         outputs=outputs,
         rotation=rotation,
+        deviations=deviations,
     )
     if report is not None:
         from .report import render_report
 
         t0 = time.perf_counter()
-        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name)
+        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name,
+                      deviations=deviations)
         timings["report"] = time.perf_counter() - t0
         outputs["report"] = str(report)
     return result
@@ -453,7 +470,7 @@ def _warn_implausible(stairs, source):
                 return
 
 
-def _write_json(path, stairs, models, checks, source):
+def _write_json(path, stairs, models, checks, source, deviations=()):
     import json
 
     from .atomic import write_text
@@ -466,6 +483,7 @@ def _write_json(path, stairs, models, checks, source):
         "stairs": [to_dict(s) for s in stairs],
         "models": [to_dict(m) for m in models],
         "checks": [json.loads(results_to_json(c)) if isinstance(results_to_json(c), str) else results_to_json(c) for c in checks],
+        "deviations": [d.to_dict() for d in deviations],
     }
     write_text(path, json.dumps(doc, indent=2))
 

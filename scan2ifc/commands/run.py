@@ -15,6 +15,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dyn", help="also write the Dynamo graph that reads the Excel sheet")
     parser.add_argument("--json", dest="json_path", help="also write the measured parameters as JSON")
     parser.add_argument("--report", help="also write an HTML report with figures")
+    parser.add_argument("--deviation", help="also write the stair points with their signed distance to the model "
+                        "(a 'deviation' scalar field, metres, outside +): .laz, .las, .ply, ...")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--template", help="force a stair template (name or file)")
     parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
@@ -41,6 +43,7 @@ def run(args) -> int:
         dyn=args.dyn,
         json_path=args.json_path,
         report=args.report,
+        deviation=args.deviation,
         read_options=read_kwargs(args),
     )
     if not args.quiet:

@@ -332,6 +332,7 @@ def build_ifc(
     author: str = "",
     organization: str = "",
     timestamp: str = TIMESTAMP,
+    deviations: Sequence[Mapping[str, Any] | None] | None = None,
 ) -> ifcopenshell.file:
     """The IFC model of ``models``, in memory (see the module docstring).
 
@@ -349,6 +350,10 @@ def build_ifc(
     offset : (3,) force the local origin's world coordinates (metres).
     crs_name : name of the projected CRS the map conversion targets (e.g. "EPSG:25832").
     railing_diameter : metres, of the handrail's swept disk.
+    deviations : per model (or None), the model's deviation from the scan as property values
+        ``{"stair": {...}, "flights": [{...}, ...], "landings": [{...}, ...]}`` (see
+        :meth:`scan2ifc.deviation.StairDeviation.ifc_properties`), written as a
+        ``Scan2Ifc_Deviation`` set on the stair, each flight and each landing.
     """
     func = "build_ifc"
     models = list(models)
@@ -359,6 +364,9 @@ def build_ifc(
     check_param(schema in SCHEMAS, "schema", func, f"one of {SCHEMAS}", schema)
     if checks is not None:
         check_param(len(checks) == len(models), "checks", func, f"a sequence of {len(models)} lists", len(checks))
+    if deviations is not None:
+        check_param(len(deviations) == len(models), "deviations", func, f"a sequence of {len(models)} mappings",
+                    len(deviations))
     check_param(far_from_origin > 0, "far_from_origin", func, "a float in (0, inf)", far_from_origin)
     check_param(railing_diameter > 0, "railing_diameter", func, "a float in (0, inf)", railing_diameter)
 
@@ -415,6 +423,8 @@ def build_ifc(
         bottom = min(range(len(levels)), key=lambda i: abs(levels[i] - m.storey_elevations[0]))
         _stair(b, m, mi, storeys[bottom], off, body_ctx, axis_ctx, railing_diameter,
                None if checks is None else checks[mi])
+    if deviations is not None:
+        _deviation_psets(b, deviations)
 
     b.finish_guids()
     import scan2ifc
@@ -551,6 +561,21 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
                {_prop_name(k): _check_value(v) for k, v in sorted(m.residuals.items())})
     if checks:
         _code_checks(b, stair, flights, checks)
+
+
+def _deviation_psets(b: _Builder, deviations) -> None:
+    """``Scan2Ifc_Deviation`` on each stair, flight and landing (found by their element paths)."""
+    by_path = {path: b.file.by_id(i) for i, path in b.paths.items()}
+    for mi, dev in enumerate(deviations):
+        if not dev:
+            continue
+        targets = [(f"stair/{mi}", dev.get("stair"))]
+        targets += [(f"stair/{mi}/flight/{k}", p) for k, p in enumerate(dev.get("flights") or ())]
+        targets += [(f"stair/{mi}/landing/{j}", p) for j, p in enumerate(dev.get("landings") or ())]
+        for path, props in targets:
+            ent = by_path.get(path)
+            if ent is not None and props:
+                b.pset(ent, "Scan2Ifc_Deviation", {_prop_name(k): _check_value(v) for k, v in props.items()})
 
 
 def _camel(key: str) -> str:
@@ -706,6 +731,7 @@ def write_ifc(
     author: str = "",
     organization: str = "",
     timestamp: str = TIMESTAMP,
+    deviations: Sequence[Mapping[str, Any] | None] | None = None,
 ) -> None:
     """Build the IFC of ``models`` and write it to ``path`` atomically.
 
@@ -723,7 +749,7 @@ def write_ifc(
         models, schema=schema, project_name=project_name, site_name=site_name, building_name=building_name,
         storey_names=storey_names, guid_seed=guid_seed, checks=checks, far_from_origin=far_from_origin,
         offset=offset, crs_name=crs_name, railing_diameter=railing_diameter, author=author,
-        organization=organization, timestamp=timestamp,
+        organization=organization, timestamp=timestamp, deviations=deviations,
     )
     f.header.file_name.name = os.path.basename(os.fspath(path))
     try:
