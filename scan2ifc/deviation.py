@@ -423,7 +423,7 @@ def model_deviation(
     model: StairModel,
     *,
     index: np.ndarray | None = None,
-    max_distance: float = 0.1,
+    max_distance: float = 0.05,
     floor_depth: float = 0.3,
 ) -> StairDeviation:
     """The deviation of ``model`` from the points ``xyz[index]`` (all points by default).
@@ -434,6 +434,10 @@ def model_deviation(
     model : the fitted stair
     index : (m,) int, the stair's points (see :func:`stair_points`)
     max_distance : metres; points farther from every face are *far*, outside the statistics
+        (like CloudCompare's maximum distance): the railing posts, floor edges and stray
+        returns a classifier calls stair. On a clean simulated scan labelled by the shipped
+        classifier, 0.5 % of the points lie beyond 5 cm and take the RMS from 3 to 6 mm; a
+        stair element truly off by more shows as many far points, which the report counts.
     floor_depth : metres of floor modelled in front of the first and behind the top riser
     """
     func = "model_deviation"
@@ -491,7 +495,7 @@ def deviation_cloud(cloud, deviations: Sequence[StairDeviation]):
 
 
 def stair_deviations(xyz: np.ndarray, labels: np.ndarray | None, models: Sequence[StairModel], *,
-                     max_distance: float = 0.1, floor_depth: float = 0.3) -> tuple[StairDeviation, ...]:
+                     max_distance: float = 0.05, floor_depth: float = 0.3) -> tuple[StairDeviation, ...]:
     """The deviation of every model from its points (:func:`stair_points`); where the
     labels name no stair point in a model's box (the stair was found by geometry
     alone), every point of the box."""

@@ -233,3 +233,32 @@ def test_clean_simulated_scan_deviates_by_its_noise_and_a_moved_tread_is_found()
     assert abs(tread.mean - 0.02) <= 0.001, tread
     for i in (k - 1, k + 1):
         assert abs(_element(dev2, "tread", 1, i).mean) < 0.002
+
+
+def test_cli_writes_the_deviation_cloud_json_and_ifc_properties(tmp_path, capsys):
+    import json
+
+    import ifcopenshell
+    import ifcopenshell.util.element as ue
+
+    from scan2ifc.cli import main
+    from scan2ifc.io import read, write
+
+    scan = tmp_path / "scan.ply"
+    write(_simulated_straight(seed=4).cloud, scan)
+    out, js, dev = tmp_path / "stair.ifc", tmp_path / "stair.json", tmp_path / "dev.laz"
+    rc = main([str(scan), "-o", str(out), "--json", str(js), "--deviation", str(dev), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    doc = json.loads(js.read_text())
+    (d,) = doc["deviations"]
+    assert d["count"] > 1000 and d["rms"] <= 0.005 and d["far"] < 0.02 * d["count"]
+    assert {e["kind"] for e in d["elements"]} >= {"tread", "riser"}
+    cloud = read(dev)
+    assert len(cloud) == d["count"] + d["far"] + sum(e["count"] for e in d["elements"] if e["kind"] == "side")
+    dv = cloud.attributes["deviation"]
+    near = cloud.attributes["part"] != 0
+    walking = near & (cloud.attributes["part"] != KIND_CODES["side"])
+    assert float(np.sqrt(np.mean(dv[walking] ** 2))) == pytest.approx(d["rms"], rel=1e-4)
+    model = ifcopenshell.open(str(out))
+    (stair,) = model.by_type("IfcStair")
+    assert ue.get_psets(stair)["Scan2Ifc_Deviation"]["RMS"] == pytest.approx(d["rms"])

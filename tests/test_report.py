@@ -60,7 +60,9 @@ class _Collect(HTMLParser):
         a = dict(attrs)
         if tag == "img":
             self.imgs.append(a.get("src", ""))
-        if tag in ("link", "script", "a", "iframe") or (tag == "img" and not a.get("src", "").startswith("data:")):
+        # an inline script (the 3-D view's embedded plotly.js) loads nothing; one with a src would
+        if tag in ("link", "a", "iframe") or (tag == "script" and "src" in a) \
+                or (tag == "img" and not a.get("src", "").startswith("data:")):
             self.links.append((tag, a))
         if tag == "table":
             self.tables += 1

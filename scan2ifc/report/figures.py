@@ -5,7 +5,8 @@ Each figure is one the thesis uses to explain its method:
 * :func:`classified_cloud` — the classified cloud from above and from the side (Fig. 21);
 * :func:`z_histogram` — the histogram of the stair points' z with the landing peaks (Fig. 10);
 * :func:`flight_parts` — the stair split into its flights, "part a, b, c" (Fig. 11);
-* :func:`model_overlay` — the fitted model over the points, side and top (Fig. 15).
+* :func:`model_overlay` — the fitted model over the points, side and top (Fig. 15);
+* :func:`deviation_map` — the stair points coloured by their distance to the model.
 
 Points are subsampled (deterministically, ``seed``) so that a figure never draws
 more than ``max_points``.
@@ -417,6 +418,49 @@ def model_overlay(xyz: np.ndarray, model: StairModel | None = None, stair: Stair
     ax_top.set_ylabel(_axis_name("y", origin))
     ax_top.set_title("Plan: treads, landings and walking direction")
     ax_top.legend(loc="best", fontsize=8, markerscale=10)
+    return _png(fig)
+
+
+def deviation_map(xyz: np.ndarray, deviation: np.ndarray, stair: StairParameters | None = None, *,
+                  max_points: int = 60_000, seed: int = 0, origin=None, limit: float = 0.1) -> bytes:
+    """Heat map of the stair points' signed distance to the fitted model: the plan and
+    the developed elevation along the walking line (a side view without a measurement).
+
+    The colour scale is symmetric about zero and spans the 95th percentile of the
+    absolute deviation (at least 5 mm, at most ``limit``); larger deviations are
+    drawn on top.
+    """
+    origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+    idx = subsample(len(xyz), max_points, seed)
+    p = np.asarray(xyz, dtype=float)[idx]
+    mm = 1000.0 * np.asarray(deviation, dtype=float)[idx]
+    order = np.argsort(np.abs(mm), kind="stable")  # the largest last, on top
+    p, mm = p[order], mm[order]
+    lim = float(np.clip(np.percentile(np.abs(mm), 95), 5.0, 1000.0 * limit)) if len(mm) else 5.0
+    fig = _figure(13, 5.0)
+    ax_top, ax_side = fig.subplots(1, 2, width_ratios=[1, 1.4])
+    q = p - origin
+    kw = {"c": mm, "cmap": "RdBu_r", "vmin": -lim, "vmax": lim, "marker": ".", "linewidths": 0, "rasterized": True}
+    sc = ax_top.scatter(q[:, 0], q[:, 1], s=1.5, **kw)
+    ax_top.set_aspect("equal", adjustable="datalim")
+    ax_top.set_xlabel(_axis_name("x", origin))
+    ax_top.set_ylabel(_axis_name("y", origin))
+    ax_top.set_title("Deviation, plan")
+    if stair is not None and len(p):
+        u = developed_coordinates(p, stair, assign_parts(p, stair))
+        ok = np.isfinite(u)
+        ax_side.scatter(u[ok], p[ok, 2], s=1.5, **{**kw, "c": mm[ok]})
+        ax_side.set_xlabel("distance along the walking line (m)")
+    elif len(p):
+        span = np.ptp(q[:, :2], axis=0)
+        a = 0 if span[0] >= span[1] else 1
+        ax_side.scatter(q[:, a], p[:, 2], s=1.5, **kw)
+        ax_side.set_xlabel(_axis_name("xy"[a], origin))
+    ax_side.set_ylabel("z (m)")
+    ax_side.set_aspect("equal", adjustable="datalim")
+    rms = float(np.sqrt(np.mean(mm**2))) if len(mm) else math.nan
+    ax_side.set_title(f"Deviation along the walking line (RMS {rms:.1f} mm of the points drawn)")
+    fig.colorbar(sc, ax=[ax_top, ax_side], label="signed distance to the model (mm), outside +", shrink=0.9)
     return _png(fig)
 
 

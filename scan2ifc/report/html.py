@@ -165,6 +165,49 @@ def _timings_table(timings: Mapping[str, float]) -> str:
         "<td>" + "<span", '<td class="l"><span')
 
 
+def _view3d_section(xyz, labels, models, deviations, origin, max_points: int, seed: int) -> str:
+    from .view3d import view3d_html
+
+    frag = view3d_html(xyz, labels, [m for m in models if m is not None], deviations=deviations, origin=origin,
+                       max_points=max_points, seed=seed)
+    return ("<h2>3-D view</h2><figure>" + frag + "<figcaption>The scan"
+            + (f" (at most {max_points:,} points)" if xyz is not None and len(xyz) > max_points else "")
+            + " and the fitted stair: drag to orbit, scroll to zoom, click a legend entry to hide it"
+            + ("; the buttons colour the points by class or by their deviation from the model" if deviations else "")
+            + ".</figcaption></figure>")
+
+
+def _mm(x) -> str:
+    v = tables.as_number(x)
+    return "" if v is None or not math.isfinite(v) else f"{1000.0 * v:.1f}"
+
+
+def _deviation_section(xyz, stair, dev, origin, max_points: int, seed: int) -> str:
+    """The heat map of one staircase's deviation and its table per element."""
+    out = ["<h3>Deviation of the model from the scan</h3>"]
+    out.append(f'<p class="sub">RMS {_mm(dev.rms)} mm, largest {_mm(dev.largest)} mm over {dev.count:,} points of the '
+               f"treads, risers, landings and floors (signed distance to the model, outside +); "
+               f"{dev.far:,} points farther than {1000 * dev.max_distance:.0f} mm from every face left out.</p>")
+    walk_ids = [i for i, e in enumerate(dev.elements) if e.kind != "side"]
+    on = np.isin(dev.element, walk_ids)
+    if on.any():
+        out.append(_img(figures.deviation_map(xyz[dev.index[on]], dev.distance[on], stair, max_points=max_points,
+                                              seed=seed, origin=origin, limit=dev.max_distance),
+                        "deviation heat map", "The points of the treads, risers, landings and floors coloured by their "
+                        "signed distance to the fitted model (red above or in front of the surface, blue below or "
+                        "behind it), in plan and along the walking line."))
+    walking = [e for e in dev.elements if e.kind != "side" and e.count]
+    rows = [[_e(e.name), f"{e.count:,}", _mm(e.rms), _mm(e.mean), _mm(e.largest)] for e in walking]
+    header = ("Element", "Points", "RMS (mm)", "Mean (mm)", "Largest (mm)")
+    out.append(_table(header, rows))
+    sides = [e for e in dev.elements if e.kind == "side" and e.count]
+    if sides:
+        rows = [[_e(e.name), f"{e.count:,}", _mm(e.rms), _mm(e.mean), _mm(e.largest)] for e in sides]
+        out.append("<details><summary>Faces the fit does not measure (stringer sides, soffits, landing edges)</summary>"
+                   + _table(header, rows) + "</details>")
+    return "".join(out)
+
+
 def _labels_array(labels, cloud: PointCloud | None) -> np.ndarray | None:
     if isinstance(labels, Classification):
         return np.asarray(labels.labels)
@@ -188,6 +231,9 @@ def render_report(
     evaluation=None,
     max_points: int = 200_000,
     seed: int = 0,
+    deviations: Sequence[Any] | None = None,
+    view3d: bool = True,
+    view3d_points: int = 100_000,
 ) -> None:
     """Write one self-contained HTML report (figures embedded as PNG).
 
@@ -214,6 +260,13 @@ def render_report(
         At most this many points are drawn per figure.
     seed : int
         Seed of the point subsampling.
+    deviations : sequence of StairDeviation, optional
+        Per model its deviation from the scan (:func:`scan2ifc.deviation.stair_deviations`,
+        its points indexed into ``cloud``): a heat map and a table per staircase.
+    view3d : bool
+        Add the interactive 3-D view of the scan and the models (plotly.js embedded, ~5 MB).
+    view3d_points : int
+        At most this many points in the 3-D view (per colouring).
     """
     check_param(isinstance(max_points, int) and max_points >= 1000, "max_points", "render_report", "an int >= 1000", max_points)
     lab = _labels_array(labels, cloud)
@@ -246,6 +299,8 @@ def render_report(
         parts.append("<h2>Classified point cloud</h2>")
         parts.append(_img(figures.classified_cloud(xyz, lab, max_points=max_points, seed=seed, origin=origin), "classified cloud",
                           "Every point coloured by its class, from above and from the side (like the thesis's Figure 21)."))
+    if view3d and (models or (xyz is not None and len(xyz))):
+        parts.append(_view3d_section(xyz, lab, models, deviations, origin, view3d_points, seed))
 
     for i, (s, m) in enumerate(pairs):
         name = (m.name if m is not None and m.name else (s.name if s is not None and s.name else f"Staircase {i + 1}"))
@@ -274,6 +329,8 @@ def render_report(
                 parts.append('<p class="sub">No stair points inside this staircase\'s box to plot.</p>')
         elif s is not None or m is not None:
             parts.append(_img(figures.model_overlay(np.zeros((0, 3)), m, s), "model", "The fitted model, side and top."))
+        if deviations is not None and i < len(deviations) and deviations[i] is not None and xyz is not None:
+            parts.append(_deviation_section(xyz, s, deviations[i], origin, min(max_points, 60_000), seed))
         parts.append("<h3>Every step</h3>")
         parts.append(_steps_table(s, m))
         parts.append("<h3>Code checks</h3>")
