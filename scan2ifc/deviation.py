@@ -332,14 +332,15 @@ def model_prisms(model: StairModel, *, floor_depth: float = 0.3, floor_thickness
         n = left_of(d) * f.width / 2
         if k0 == 0 and k0 not in below:  # the floor in front of the first riser
             rect = [start - d * floor_depth - n, start - n, start + n, start - d * floor_depth + n]
-            fl = face("floor", 0, 1)
-            prisms.append(_plan_prism(rect, f.start[2], floor_thickness, [fl] * 4, fl, fl))
+            # only its top is the floor: its edges and underside are the slab's, which the fit does not measure
+            fl, side = face("floor", 0, 1), face("side", k)
+            prisms.append(_plan_prism(rect, f.start[2], floor_thickness, [side] * 4, side, fl))
         if k0 == len(model.flights) - 1 and k0 not in above and not f.winder:
             end = start + d * f.treads * f.going
             rect = [end - n, end + d * floor_depth - n, end + d * floor_depth + n, end + n]
-            fl = face("floor", 0, 2)
-            tags = [fl, fl, fl, face("riser", k, f.risers)]  # its front edge is the top riser
-            prisms.append(_plan_prism(rect, f.end[2], max(floor_thickness, f.riser_height + 0.05), tags, fl, fl))
+            fl, side = face("floor", 0, 2), face("side", k)
+            tags = [side, side, side, face("riser", k, f.risers)]  # its front edge is the top riser
+            prisms.append(_plan_prism(rect, f.end[2], max(floor_thickness, f.riser_height + 0.05), tags, side, fl))
     for j, lm in enumerate(model.landings, 1):
         out = np.asarray(lm.outline, float)
         if len(out) < 3:

@@ -503,6 +503,10 @@ def summary_lines(result: PipelineResult) -> list[str]:
             status = getattr(r, "status", None) or r.get("status")
             counts[status] = counts.get(status, 0) + 1
         lines.append("    checks: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+        dev = result.deviations[i - 1] if i - 1 < len(result.deviations) else None
+        if dev is not None and dev.count:
+            lines.append(f"    deviation from the scan: RMS {1000 * dev.rms:.1f} mm, largest {1000 * dev.largest:+.1f} mm "
+                         f"over {dev.count:,} points ({dev.far:,} beyond {1000 * dev.max_distance:.0f} mm)")
     t = ", ".join(f"{k} {v:.1f}s" for k, v in result.timings.items())
     lines.append(f"  time: {t}; peak memory {result.peak_memory_mb:.0f} MB")
     return lines

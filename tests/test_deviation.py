@@ -187,6 +187,11 @@ def test_ifc_carries_the_deviation_of_each_element(tmp_path):
     assert ue.get_psets(flights[0])["Scan2Ifc_Deviation"]["RMS"] < 0.001
     (slab,) = f.by_type("IfcSlab")
     assert ue.get_psets(slab)["Scan2Ifc_Deviation"]["PointCount"] == 400
+    import ifcopenshell.validate
+
+    lg = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(str(path), lg)
+    assert [s for s in lg.statements if s.get("level", "ERROR") in ("ERROR", "error")] == []
     # without deviations, no such set
     write_ifc([model], tmp_path / "plain.ifc", guid_seed="x")
     assert "Scan2Ifc_Deviation" not in (tmp_path / "plain.ifc").read_text()

@@ -138,3 +138,26 @@ def test_3d_view_draws_in_a_headless_browser_with_no_console_error(big_report, t
     body = re.sub(r"<script\b.*?</script>", "", dom, flags=re.S)
     assert 'class="gl-container"' in body and "<canvas" in body
     assert "WebGL is not supported" not in body
+
+
+def test_every_template_gives_a_closed_mesh_and_points_on_its_treads_read_zero():
+    from scan2ifc.deviation import signed_distance
+    from scan2ifc.stairs.templates import load_templates
+
+    for name, template in sorted(load_templates().items()):
+        model = template.build()
+        verts, tris, kinds = model_mesh(model)
+        edges = {}
+        for a, b, c in tris:
+            for e in ((a, b), (b, c), (c, a)):
+                edges[e] = edges.get(e, 0) + 1
+        assert all(n == 1 for n in edges.values()) and all((b, a) in edges for a, b in edges), name
+        v = verts[tris] - verts.mean(axis=0)
+        assert np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() > 0, name
+        # the centre of every upward tread face of the mesh is on the model: distance 0
+        up = [i for i, k in enumerate(kinds) if k == "tread"]
+        centres = verts[tris[up]].mean(axis=1)
+        normal = np.cross(verts[tris[up, 1]] - verts[tris[up, 0]], verts[tris[up, 2]] - verts[tris[up, 0]])
+        top = normal[:, 2] > 0
+        d, _, _ = signed_distance(centres[top], model)
+        assert np.abs(d).max() < 1e-9, name
