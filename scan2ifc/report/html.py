@@ -185,6 +185,10 @@ def _mm(x) -> str:
 def _deviation_section(xyz, stair, dev, origin, max_points: int, seed: int) -> str:
     """The heat map of one staircase's deviation and its table per element."""
     out = ["<h3>Deviation of the model from the scan</h3>"]
+    if not dev.count:
+        out.append(f'<p class="sub">No stair point within {1000 * dev.max_distance:.0f} mm of the model '
+                   f"({len(dev.index):,} in its box).</p>")
+        return "".join(out)
     out.append(f'<p class="sub">RMS {_mm(dev.rms)} mm, largest {_mm(dev.largest)} mm over {dev.count:,} points of the '
                f"treads, risers, landings and floors (signed distance to the model, outside +); "
                f"{dev.far:,} points farther than {1000 * dev.max_distance:.0f} mm from every face left out.</p>")

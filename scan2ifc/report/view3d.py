@@ -168,9 +168,8 @@ def view3d_html(
                       {"label": "by class", "method": "update", "args": [{"visible": visible(set(by_class))}]},
                       {"label": "by deviation", "method": "update", "args": [{"visible": visible(set(by_dev))}]},
                   ]}]
-    name = {0: "x", 1: "y"}
-    axes = {f"{a}axis": {"title": {"text": f"{a} (m)" if (a == "z" or not origin[i]) else f"{a} − {origin[i]:,.0f} (m)"}}
-            for i, a in enumerate("xyz") if a in name.values() or a == "z"}
+    axes = {f"{a}axis": {"title": {"text": f"{a} − {origin[i]:,.0f} (m)" if origin[i] else f"{a} (m)"}}
+            for i, a in enumerate("xyz")}
     fig.update_layout(
         height=height, margin={"l": 0, "r": 0, "t": 30, "b": 0}, updatemenus=menus,
         scene={"aspectmode": "data", **axes}, legend={"itemsizing": "constant"}, template="plotly_white",
