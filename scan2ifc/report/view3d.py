@@ -138,7 +138,7 @@ def view3d_html(
             sel = subsample(len(di), max_points, seed)
             q = (xyz[di[sel]] - origin).astype(np.float32)
             mm = (1000.0 * dv[sel]).astype(np.float32)
-            lim = float(max(5.0, np.percentile(np.abs(mm), 98)))
+            lim = float(max(5.0, np.percentile(np.abs(mm), 95)))  # as the heat map's
             traces.append(go.Scatter3d(
                 x=q[:, 0], y=q[:, 1], z=q[:, 2], mode="markers", name="deviation (mm)", visible=False,
                 marker={"size": 2, "color": mm, "colorscale": "RdBu", "reversescale": True, "cmin": -lim, "cmax": lim,
@@ -154,7 +154,7 @@ def view3d_html(
         traces.append(go.Mesh3d(
             x=v[:, 0], y=v[:, 1], z=v[:, 2], i=t[:, 0], j=t[:, 1], k=t[:, 2],
             facecolor=[MESH_COLOURS.get(k, "#999999") for k in kinds], opacity=0.45, flatshading=True,
-            name=model.name or f"stair {mi + 1} (model)", showlegend=True, hoverinfo="name"))
+            name=f"{model.name or f'stair {mi + 1}'} (model)", showlegend=True, hoverinfo="name"))
         mesh_ids.append(len(traces) - 1)
     fig = go.Figure(traces)
 
