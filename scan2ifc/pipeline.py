@@ -77,7 +77,7 @@ _RESERVED = {
     "extract": {"cloud", "labels"},
     "fit": {"params", "template"},
     "check": {"stair"},
-    "ifc": {"models", "path", "checks", "guid_seed"},
+    "ifc": {"models", "path", "checks", "guid_seed", "deviations"},
     "tile": {"scan", "model", "units", "level", "level_options", "classify_options", "read_options"},
 }
 
@@ -219,6 +219,7 @@ class PipelineResult:
     outputs: Mapping[str, str] = field(default_factory=dict)
     rotation: Any = None
     merge: Any = None  # scan2ifc.ifc.merge.MergeResult of an ``into`` run
+    deviations: tuple[Any, ...] = ()  # per model, a scan2ifc.deviation.StairDeviation
 
 
 def _peak_rss_mb() -> float:
@@ -260,6 +261,7 @@ def run_pipeline(
     read_options: Mapping[str, Any] | None = None,
     bcf: str | os.PathLike | None = None,
     into: str | os.PathLike | None = None,
+    deviation: str | os.PathLike | None = None,
 ) -> PipelineResult:
     """Scan to IFC: read, level, classify, extract, fit, check, write.
 
@@ -277,6 +279,8 @@ def run_pipeline(
     bcf : BCF file of the failing and indeterminate checks, about the elements of ``output``
     into : an existing IFC model: ``output`` is then that model with the stairs added
         (see :func:`scan2ifc.ifc.merge.merge_into`; a stair it already has is reported, not added)
+    deviation : path of a point cloud (.laz, .ply, ...) to write the stair points to, with
+        their signed distance to the model as a ``deviation`` field (see :mod:`scan2ifc.deviation`)
 
     Raises
     ------
@@ -335,6 +339,10 @@ def run_pipeline(
     with timed("check", timings):
         checks = tuple(tuple(check(m, **_check_kwargs(cfg, codes))) for m in models)
     _warn_implausible(stairs, source)
+    from .deviation import stair_deviations
+
+    with timed("deviation", timings):
+        deviations = stair_deviations(cloud.xyz, labels, models)
 
     outputs: dict[str, str] = {}
     merged = None
@@ -344,7 +352,9 @@ def run_pipeline(
 
             check_rows = [results_to_rows(c) for c in checks]
             if into is None:
-                _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
+                _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"],
+                              deviations=[d.ifc_properties(len(m.flights), len(m.landings))
+                                          for d, m in zip(deviations, models)])
             else:
                 from .ifc.merge import merge_into
 
@@ -358,8 +368,14 @@ def run_pipeline(
             export_bcf(bcf, output, list(zip(targets, checks)))
             outputs["bcf"] = str(bcf)
         if json_path is not None:
-            _write_json(json_path, stairs, models, checks, source)
+            _write_json(json_path, stairs, models, checks, source, deviations)
             outputs["json"] = str(json_path)
+        if deviation is not None:
+            from .deviation import deviation_cloud
+            from .io import write
+
+            write(deviation_cloud(cloud, deviations), deviation)
+            outputs["deviation"] = str(deviation)
         if dyn is not None and xlsx is None:
             xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
         if xlsx is not None:
@@ -383,12 +399,14 @@ def run_pipeline(
         outputs=outputs,
         rotation=rotation,
         merge=merged,
+        deviations=deviations,
     )
     if report is not None:
         from .report import render_report
 
         t0 = time.perf_counter()
-        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name)
+        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name,
+                      deviations=deviations)
         timings["report"] = time.perf_counter() - t0
         outputs["report"] = str(report)
     return result
@@ -476,7 +494,7 @@ def _warn_implausible(stairs, source):
                 return
 
 
-def _write_json(path, stairs, models, checks, source):
+def _write_json(path, stairs, models, checks, source, deviations=()):
     import json
 
     from .atomic import write_text
@@ -489,6 +507,7 @@ def _write_json(path, stairs, models, checks, source):
         "stairs": [to_dict(s) for s in stairs],
         "models": [to_dict(m) for m in models],
         "checks": [json.loads(results_to_json(c)) if isinstance(results_to_json(c), str) else results_to_json(c) for c in checks],
+        "deviations": [d.to_dict() for d in deviations],
     }
     write_text(path, json.dumps(doc, indent=2))
 
@@ -508,6 +527,10 @@ def summary_lines(result: PipelineResult) -> list[str]:
             status = getattr(r, "status", None) or r.get("status")
             counts[status] = counts.get(status, 0) + 1
         lines.append("    checks: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+        dev = result.deviations[i - 1] if i - 1 < len(result.deviations) else None
+        if dev is not None and dev.count:
+            lines.append(f"    deviation from the scan: RMS {1000 * dev.rms:.1f} mm, largest {1000 * dev.largest:+.1f} mm "
+                         f"over {dev.count:,} points ({dev.far:,} beyond {1000 * dev.max_distance:.0f} mm)")
     if result.merge is not None:
         lines += result.merge.summary_lines()
     t = ", ".join(f"{k} {v:.1f}s" for k, v in result.timings.items())

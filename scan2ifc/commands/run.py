@@ -18,6 +18,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--bcf", help="also write the failing and indeterminate checks as BCF issues (.bcfzip)")
     parser.add_argument("--into", metavar="MODEL.ifc",
                         help="add the stairs to this IFC2X3 / IFC4 model (written to -o; the model itself is not changed)")
+    parser.add_argument("--deviation", help="also write the stair points with their signed distance to the model "
+                        "(a 'deviation' scalar field, metres, outside +): .laz, .las, .ply, ...")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--template", help="force a stair template (name or file)")
     parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
@@ -44,6 +46,7 @@ def run(args) -> int:
         dyn=args.dyn,
         json_path=args.json_path,
         report=args.report,
+        deviation=args.deviation,
         read_options=read_kwargs(args),
         bcf=args.bcf,
         into=args.into,
