@@ -60,6 +60,7 @@ import ifcopenshell.util.schema
 import ifcopenshell.util.unit
 import numpy as np
 
+from .._version import __version__
 from ..atomic import atomic_path
 from ..errors import ParameterError, ReadError, WriteError, check_param
 from ..types import StairModel
@@ -388,13 +389,11 @@ def _when() -> int:
 
 def _owner_history(f):
     """scan2ifc's IfcOwnerHistory in ``f`` (ChangeAction ADDED), valid in IFC2X3 and IFC4."""
-    import scan2ifc
-
     when = _when()
     org = f.create_entity("IfcOrganization", Name="scan2ifc")
     person = f.create_entity("IfcPerson", FamilyName="scan2ifc")  # IFC2X3 asks for a family or given name
     user = f.create_entity("IfcPersonAndOrganization", ThePerson=person, TheOrganization=org)
-    app = f.create_entity("IfcApplication", ApplicationDeveloper=org, Version=str(scan2ifc.__version__),
+    app = f.create_entity("IfcApplication", ApplicationDeveloper=org, Version=str(__version__),
                           ApplicationFullName="scan2ifc", ApplicationIdentifier="scan2ifc")
     # IFC4 asks for a LastModifiedDate beside ChangeAction ADDED
     return f.create_entity("IfcOwnerHistory", OwningUser=user, OwningApplication=app, ChangeAction="ADDED",
