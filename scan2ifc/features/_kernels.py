@@ -338,8 +338,10 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
                     above += w if dz_ > tol else zero
                 mass = cnt
                 row = qrows[qi]
-                describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, radius,
-                         np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals, aux, aux_cols)
+                describe(count=int(cnt + 0.5), s1x=s1x, s1y=s1y, s1z=s1z, sxx=sxx, sxy=sxy, sxz=sxz, syy=syy,
+                    syz=syz, szz=szz, below=below, above=above, mass=mass, volume=volume,
+                    radius=radius, ref_dz=np.float64(Q[qi, 2]) - np.float64(ref_z[row]),
+                    out=out, row=row, cols=cols, vals=vals, aux=aux, aux_cols=aux_cols)
                 continue
             for j in range(total):
                 dx = bx[j] - qx
@@ -363,8 +365,10 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
                 below += w if dz_ < -tol else zero
                 above += w if dz_ > tol else zero
             row = qrows[qi]
-            describe(int(cnt + 0.5), s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, volume, radius,
-                     np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out, row, cols, vals, aux, aux_cols)
+            describe(count=int(cnt + 0.5), s1x=s1x, s1y=s1y, s1z=s1z, sxx=sxx, sxy=sxy, sxz=sxz, syy=syy,
+                syz=syz, szz=szz, below=below, above=above, mass=mass, volume=volume,
+                radius=radius, ref_dz=np.float64(Q[qi, 2]) - np.float64(ref_z[row]), out=out,
+                row=row, cols=cols, vals=vals, aux=aux, aux_cols=aux_cols)
 
 
 @nb.njit(cache=True)
@@ -440,8 +444,10 @@ def knn_kernel(P, W, Q, nbr, dist, ref_z, flag_tol, out, cols, row0, aux, aux_co
                 above += 1.0
         rk = max(dist[i, dist.shape[1] - 1], 1e-6)
         vol = 4.0 / 3.0 * math.pi * rk**3
-        describe(cnt, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, mass, vol, rk,
-                 qz - np.float64(ref_z[i]), out, row0 + i, cols, vals, aux, aux_cols)
+        describe(count=cnt, s1x=s1x, s1y=s1y, s1z=s1z, sxx=sxx, sxy=sxy, sxz=sxz, syy=syy, syz=syz, szz=szz,
+            below=below, above=above, mass=mass, volume=vol, radius=rk,
+            ref_dz=qz - np.float64(ref_z[i]), out=out, row=row0 + i, cols=cols, vals=vals, aux=aux,
+            aux_cols=aux_cols)
 
 
 @nb.njit(cache=True)
@@ -1095,7 +1101,9 @@ def knn_grid(P, ukeys, starts, rowstart, Q, qcell, qrows, qgroups, origin, nx, n
             if not prev_ok:
                 # (what the bound cut off lies beyond the block's k nearest, which
                 # it keeps: at least k of its points lie within the bound)
-                m = _knn_rings(P, ukeys, starts, rowstart, qx, qy, qz, ix, iy, iz, nx, ny, nz, cell, k, reach, bd, bi, m, 2, slack)
+                m = _knn_rings(P=P, ukeys=ukeys, starts=starts, rowstart=rowstart, qx=qx, qy=qy, qz=qz, ix=ix,
+                    iy=iy, iz=iz, nx=nx, ny=ny, nz=nz, cell=cell, k=k, reach=reach, bd=bd,
+                    bi=bi, m=m, r=2, slack=slack)
             else:
                 px, py, pz, pk = qx, qy, qz, math.sqrt(bd[k - 1])
             row = qrows[i]

@@ -267,8 +267,9 @@ def _radius_scale(L, LW, Q, radius, ref_z, flag_tol, out, cols, aux, aux_cols):
         Qs = np.ascontiguousarray(Q[qorder])
     volume = 4.0 / 3.0 * math.pi * radius**3
     unit_w = bool(np.all(Ws == 1.0))  # full resolution: the kernel skips the mass sums
-    K.radius_kernel(Ls, Ws, ukeys, lb, rowstart, Qs, qorder, qb, qgk, nx, nx * ny, sub, radius, volume, ref_z, flag_tol,
-                    out, cols, aux, aux_cols, unit_w)
+    K.radius_kernel(P=Ls, W=Ws, ukeys=ukeys, starts=lb, rowstart=rowstart, Q=Qs, qrows=qorder, qgroups=qb,
+        qkeys=qgk, nx=nx, nxy=nx * ny, sub=sub, radius=radius, volume=volume, ref_z=ref_z,
+        flag_tol=flag_tol, out=out, cols=cols, aux=aux, aux_cols=aux_cols, unit_w=unit_w)
 
 
 def _bounds(X):
@@ -326,8 +327,10 @@ def knn_neighbours(L: np.ndarray, Q: np.ndarray, k: int, chunk_size: int = 1_000
         qorder = K.stable_argsort(qkeys)
         dist = np.empty((b - a, k))
         nbr = np.empty((b - a, k), np.int64)
-        K.knn_grid(Ls, ukeys, lb, rowstart, np.ascontiguousarray(Q[a:b][qorder]), np.ascontiguousarray(qcell[qorder]), qorder,
-                   K.run_bounds(qkeys[qorder]), lo, nx, ny, nz, cell, k, 4, dist, nbr)
+        K.knn_grid(P=Ls, ukeys=ukeys, starts=lb, rowstart=rowstart, Q=np.ascontiguousarray(Q[a:b][qorder]),
+            qcell=np.ascontiguousarray(qcell[qorder]), qrows=qorder,
+            qgroups=K.run_bounds(qkeys[qorder]), origin=lo, nx=nx, ny=ny, nz=nz, cell=cell, k=k,
+            max_ring=4, dist=dist, nbr=nbr)
         far = np.flatnonzero(nbr[:, 0] == -2)
         nbr = np.where(nbr >= 0, lorder[np.maximum(nbr, 0)], -1)
         if len(far):
@@ -341,7 +344,8 @@ def knn_neighbours(L: np.ndarray, Q: np.ndarray, k: int, chunk_size: int = 1_000
 
 def _knn_scale(L, LW, Q, k, ref_z, flag_tol, out, cols, chunk_size, aux, aux_cols):
     for a, b, dist, nbr in knn_neighbours(L, Q, min(k, len(L)), chunk_size):
-        K.knn_kernel(L, LW, Q[a:b], nbr, dist, ref_z[a:b], flag_tol, out, cols, a, aux, aux_cols)
+        K.knn_kernel(P=L, W=LW, Q=Q[a:b], nbr=nbr, dist=dist, ref_z=ref_z[a:b], flag_tol=flag_tol, out=out,
+            cols=cols, row0=a, aux=aux, aux_cols=aux_cols)
 
 
 def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below, cap=None):
@@ -496,13 +500,15 @@ def compute_voxel_features(
             if k is None:
                 _radius_scale(level, level_w, level, r, lref, flag_tolerance, lout, lcols, aux, aux_cols)
             else:
-                _knn_scale(level, level_w, level, k, lref, flag_tolerance, lout, lcols, chunk_size, aux, aux_cols)
+                _knn_scale(L=level, LW=level_w, Q=level, k=k, ref_z=lref, flag_tol=flag_tolerance, out=lout,
+                    cols=lcols, chunk_size=chunk_size, aux=aux, aux_cols=aux_cols)
             out[:, cols[sel]] = np.take(lout, level_inv, axis=0)
             del lout, lref
         elif k is None:
             _radius_scale(level, level_w, B, r, ref_z, flag_tolerance, out, cols, aux, aux_cols)
         else:
-            _knn_scale(level, level_w, B, k, ref_z, flag_tolerance, out, cols, chunk_size, aux, aux_cols)
+            _knn_scale(L=level, LW=level_w, Q=B, k=k, ref_z=ref_z, flag_tol=flag_tolerance, out=out,
+                cols=cols, chunk_size=chunk_size, aux=aux, aux_cols=aux_cols)
     if "height_above_floor" in features:
         out[:, col] = B[:, 2] - floor_z
         col += 1
