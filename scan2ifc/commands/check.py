@@ -24,6 +24,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--headroom", action="store_true",
                         help="IFC: measure each flight's headroom under the slabs, beams, ceilings and stairs above "
                              "(tessellates those elements of the whole model)")
+    parser.add_argument("--no-stored", action="store_true", help="IFC: skip the constraints the file stores")
     parser.add_argument("--no-railings", action="store_true",
                         help="IFC: take the railings' stated heights without measuring their geometry (faster)")
 
@@ -35,7 +36,7 @@ def run(args) -> int:
 
     checks, report = check_file(args.file, args.code or DEFAULT_CODES, coverage=args.coverage,
                                 constraints=not args.no_constraints, railings=not args.no_railings,
-                                headroom=args.headroom)
+                                headroom=args.headroom, stored=not args.no_stored)
     for c in checks:
         flights = "; ".join(f"{f['risers']} x {f['riser_height'] * 1000:.1f} mm, going {f['going'] * 1000:.0f} mm, "
                             f"width {f['width'] * 1000:.0f} mm ({f['source']})" for f in c.flights)

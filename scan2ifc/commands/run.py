@@ -21,6 +21,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--code", action="append", dest="codes", help="stair-code rule set to check (repeatable)")
     parser.add_argument("--units", choices=["auto", "m", "cm", "mm", "ft", "in"], help="unit of the scan's coordinates")
     parser.add_argument("--seed", type=int, help="seed for everything random (default 0)")
+    parser.add_argument("--material", choices=["auto", "concrete", "steel", "timber"],
+                        help="the stair's material in the IFC (default auto: concrete on a waist slab, steel "
+                             "for stringers with open risers; the [ifc] material setting)")
     add_read_arguments(parser)
 
 
@@ -28,10 +31,15 @@ def run(args) -> int:
     from ..io.options import read_kwargs
     from ..pipeline import run_pipeline, summary_lines
 
+    config = args.config
+    if args.material:  # one [ifc] setting over the configuration
+        from ..pipeline import load_config
+
+        config = load_config(config, {"ifc": {"material": args.material}})
     result = run_pipeline(
         args.scan,
         args.output,
-        config=args.config,
+        config=config,
         model=args.model,
         template=args.template,
         codes=args.codes,

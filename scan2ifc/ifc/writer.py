@@ -50,7 +50,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import re
 import uuid
 from collections import Counter
 from typing import Any, Mapping, Sequence
@@ -73,6 +72,11 @@ from ..atomic import atomic_path
 from ..errors import WriteError, check_param
 from ..stairs.templates import IFC_STAIR_TYPES, left_of, winder_geometry
 from ..types import FlightModel, LandingModel, Measured, StairModel
+from .parametric import (
+    MATERIALS, Parametric, code_rules, design_rules, flight_angle,
+    flight_angle_pairs, requested_codes, template_of, write_rules,
+)
+from .parametric import prop_name as _prop_name
 
 log = logging.getLogger(__name__)
 
@@ -253,11 +257,17 @@ class _Builder:
             rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
         for rel in self.file.by_type("IfcRelContainedInSpatialStructure"):
             rel.RelatedElements = sorted(rel.RelatedElements, key=lambda e: e.id())
-        for rel in self.file.by_type("IfcRelDefinesByProperties"):
-            rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
+        for cls in ("IfcRelDefinesByProperties", "IfcRelDefinesByType", "IfcRelAssociatesMaterial",
+                    "IfcRelAssociatesConstraint", "IfcRelDeclares"):
+            for rel in self.file.by_type(cls):
+                attr = "RelatedDefinitions" if cls == "IfcRelDeclares" else "RelatedObjects"
+                setattr(rel, attr, sorted(getattr(rel, attr), key=lambda e: e.id()))
         defined_by: dict[int, str] = {}
         for rel in self.file.by_type("IfcRelDefinesByProperties"):
             defined_by[rel.RelatingPropertyDefinition.id()] = p(rel.RelatedObjects[0])
+        for t in self.file.by_type("IfcTypeObject"):
+            for ps in t.HasPropertySets or ():
+                defined_by[ps.id()] = p(t)
         for ent in sorted(self.file.by_type("IfcRoot"), key=lambda e: e.id()):
             if ent.id() in self.paths:
                 path = self.paths[ent.id()]
@@ -271,6 +281,12 @@ class _Builder:
                 path = f"{p(ent.RelatingStructure)}/contains"
             elif ent.is_a("IfcRelConnectsElements"):
                 path = f"{p(ent.RelatingElement)}->{p(ent.RelatedElement)}"
+            elif ent.is_a("IfcRelDefinesByType"):
+                path = f"{p(ent.RelatingType)}/types"
+            elif ent.is_a("IfcRelAssociatesMaterial"):
+                path = f"{p(ent.RelatedObjects[0])}/material"
+            elif ent.is_a("IfcRelDeclares"):
+                path = f"{p(ent.RelatingContext)}/declares"
             else:
                 path = f"{ent.is_a()}#{ent.id()}"
             ent.GlobalId = _guid(self.seed, uniq(path))
@@ -329,6 +345,9 @@ def build_ifc(
     offset: Sequence[float] | None = None,
     crs_name: str = "UNKNOWN",
     railing_diameter: float = 0.04,
+    material: str = "auto",
+    constraints: bool = True,
+    constraint_codes: Sequence[str] | None = None,
     author: str = "",
     organization: str = "",
     timestamp: str = TIMESTAMP,
@@ -349,6 +368,12 @@ def build_ifc(
     offset : (3,) force the local origin's world coordinates (metres).
     crs_name : name of the projected CRS the map conversion targets (e.g. "EPSG:25832").
     railing_diameter : metres, of the handrail's swept disk.
+    material : the stairs' construction: ``auto`` (concrete for a waist slab, steel for
+        stringers with open risers, as measured), ``concrete``, ``steel`` or ``timber``.
+    constraints : write the design's and the codes' rules as IFC constraints
+        (``IfcObjective`` / ``IfcMetric``, see :mod:`scan2ifc.ifc.parametric`).
+    constraint_codes : the stair codes written as CODECOMPLIANCE constraints; None: the
+        codes ``checks`` were checked against (the model's own code aside).
     """
     func = "build_ifc"
     models = list(models)
@@ -361,6 +386,10 @@ def build_ifc(
         check_param(len(checks) == len(models), "checks", func, f"a sequence of {len(models)} lists", len(checks))
     check_param(far_from_origin > 0, "far_from_origin", func, "a float in (0, inf)", far_from_origin)
     check_param(railing_diameter > 0, "railing_diameter", func, "a float in (0, inf)", railing_diameter)
+    check_param(material in MATERIALS, "material", func, f"one of {MATERIALS}", material)
+    if constraint_codes is not None:
+        check_param(not isinstance(constraint_codes, str), "constraint_codes", func, "a sequence of code names",
+                    constraint_codes)
 
     b = _Builder(schema, guid_seed)
     f = b.file
@@ -411,10 +440,14 @@ def build_ifc(
     for st, e in zip(storeys, levels):
         b.place(st, _matrix((0.0, 0.0, e - off[2])))
 
+    par = Parametric(b, material)
     for mi, m in enumerate(models):
         bottom = min(range(len(levels)), key=lambda i: abs(levels[i] - m.storey_elevations[0]))
-        _stair(b, m, mi, storeys[bottom], off, body_ctx, axis_ctx, railing_diameter,
-               None if checks is None else checks[mi])
+        rows = None if checks is None else checks[mi]
+        _stair(b, m, mi, storeys[bottom], off, body_ctx, axis_ctx, railing_diameter, rows, par,
+               requested_codes(rows, constraint_codes) if constraints else None)
+    if par.types:
+        ifcopenshell.api.project.assign_declaration(f, definitions=list(par.types.values()), relating_context=project)
 
     b.finish_guids()
     import scan2ifc
@@ -430,8 +463,9 @@ def build_ifc(
     return f
 
 
-def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx, rail_d, checks):
+def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx, rail_d, checks, par, codes):
     f = b.file
+    tpl = template_of(m)
     sp = f"stair/{mi}"
     if m.stair_type in IFC_STAIR_TYPES and m.stair_type != "USERDEFINED":
         stair = b.root("IfcStair", sp, predefined_type=m.stair_type, name=m.name or m.template)
@@ -480,8 +514,15 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
             "NosingLength": _f(fl.nosing), "WaistThickness": _f(fl.waist),
             "WalkingLineOffset": _f(fl.width / 2),
         })
+        derived: dict[str, Any] = {}
+        if fl.treads > 0 and fl.going > 0:
+            # derived values some rules bound (their formulas: parametric.FORMULA_STEP_RULE, FORMULA_PITCH)
+            derived["StepRule"] = f.createIfcLengthMeasure(_f(2 * fl.riser_height + fl.going))
+            derived["Pitch"] = f.createIfcPlaneAngleMeasure(_f(math.atan(fl.riser_height / fl.going)))
+        if m.measured is not None and len(m.measured.flights) == len(m.flights):
+            derived["OpenRisers"] = bool(m.measured.flights[k].open_risers)
         b.pset(ent, "Scan2Ifc_StairFlight", {
-            "Width": _f(fl.width), "Going": _f(fl.going), "Winder": bool(fl.winder), "Index": k + 1,
+            "Width": _f(fl.width), "Going": _f(fl.going), "Winder": bool(fl.winder), "Index": k + 1, **derived,
         })
         if m.measured is not None and len(m.measured.flights) == len(m.flights):
             mf = m.measured.flights[k]
@@ -536,6 +577,10 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
         "BottomElevation": _f(bottom), "TopElevation": _f(top),
         "HandrailHeight": None if m.handrail_height is None else _f(m.handrail_height),
         "SchemaVersion": m.schema_version,
+        # derived values the design's rules bound
+        "RiserSum": f.createIfcLengthMeasure(_f(sum(fl.risers * fl.riser_height for fl in m.flights))),
+        **{f"FlightAngle{a}To{c}": f.createIfcPlaneAngleMeasure(_f(flight_angle(m, a - 1, c - 1)))
+           for a, c in flight_angle_pairs(m, tpl) if 0 < a <= len(m.flights) and 0 < c <= len(m.flights)},
     })
     if m.measured is not None:
         p = m.measured
@@ -551,6 +596,11 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
                {_prop_name(k): _check_value(v) for k, v in sorted(m.residuals.items())})
     if checks:
         _code_checks(b, stair, flights, checks)
+    rails = [r for _, r in railings]
+    par.stair(m, tpl, stair, flights, landings, rails, rail_d)
+    if codes is not None:
+        rules = design_rules(f, m, tpl, stair, flights, landings) + code_rules(f, m, codes, checks, stair, flights, rails)
+        write_rules(b, rules, sp)
 
 
 def _camel(key: str) -> str:
@@ -583,10 +633,6 @@ def _code_checks(b: _Builder, stair, flights, checks) -> None:
     for k, props in sorted(per.items()):
         if k:
             b.pset(flights[k - 1], "Scan2Ifc_CodeChecks", props)
-
-
-def _prop_name(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", text).strip("_") or "value"
 
 
 def _measured_props(name: str, meas: Measured | None) -> dict[str, Any]:
@@ -651,6 +697,7 @@ def _flight_geometry(b: _Builder, m: StairModel, k: int, fl: FlightModel, ent, b
 
 
 def _landing(b: _Builder, m: StairModel, lm: LandingModel, ent, off, body_ctx) -> None:
+    f = b.file
     pts = np.asarray(lm.outline, float)
     if _polygon_area(pts) < 0:
         pts = pts[::-1]
@@ -673,7 +720,12 @@ def _landing(b: _Builder, m: StairModel, lm: LandingModel, ent, off, body_ctx) -
         "GrossVolume": area * lm.thickness, "NetVolume": area * lm.thickness,
     })
     b.pset(ent, "Pset_SlabCommon", {"Status": ["EXISTING"]})
-    b.pset(ent, "Scan2Ifc_Landing", {"Elevation": _f(lm.elevation), "Thickness": _f(lm.thickness)})
+    b.pset(ent, "Scan2Ifc_Landing", {
+        "Elevation": _f(lm.elevation), "Thickness": _f(lm.thickness),
+        # extents the design's landing rule bounds
+        "Depth": f.createIfcPositiveLengthMeasure(_f(along.max() - along.min())),
+        "Width": f.createIfcPositiveLengthMeasure(_f(across.max() - across.min())),
+    })
 
 
 def _railing_geometry(b: _Builder, fl: FlightModel, ent, height: float, diameter: float, body_ctx) -> float:
@@ -703,6 +755,9 @@ def write_ifc(
     offset: Sequence[float] | None = None,
     crs_name: str = "UNKNOWN",
     railing_diameter: float = 0.04,
+    material: str = "auto",
+    constraints: bool = True,
+    constraint_codes: Sequence[str] | None = None,
     author: str = "",
     organization: str = "",
     timestamp: str = TIMESTAMP,
@@ -722,7 +777,8 @@ def write_ifc(
     f = build_ifc(
         models, schema=schema, project_name=project_name, site_name=site_name, building_name=building_name,
         storey_names=storey_names, guid_seed=guid_seed, checks=checks, far_from_origin=far_from_origin,
-        offset=offset, crs_name=crs_name, railing_diameter=railing_diameter, author=author,
+        offset=offset, crs_name=crs_name, railing_diameter=railing_diameter, material=material,
+        constraints=constraints, constraint_codes=constraint_codes, author=author,
         organization=organization, timestamp=timestamp,
     )
     f.header.file_name.name = os.path.basename(os.fspath(path))

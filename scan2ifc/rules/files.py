@@ -94,7 +94,7 @@ def read_stairs(path: str | os.PathLike, **ifc_options) -> list:
 
 def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *, coverage: float = 2.0,
                constraints: bool = True, railings: bool = True,
-               headroom: bool = False) -> tuple[list[StairCheck], dict]:
+               headroom: bool = False, stored: bool = True) -> tuple[list[StairCheck], dict]:
     """Check every stair of a file against codes; return the per-stair checks and the JSON report.
 
     Parameters
@@ -105,6 +105,10 @@ def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *,
     constraints : also check the model's own constraints (code ``"model"``).
     railings, headroom : IFC only: measure the railings' geometry, and the headroom under the
         elements above (see :func:`scan2ifc.ifc.read.read_ifc_stairs`).
+    stored : IFC only: also judge every constraint the file stores (IfcObjective / IfcMetric,
+        ours or another tool's; see :mod:`scan2ifc.rules.stored`), after the codes' results of
+        the stair they govern (results ``stored.<objective>``); constraints on elements of no
+        stair come as one more entry, "elements outside the stairs".
 
     Raises
     ------
@@ -118,10 +122,36 @@ def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *,
         name = getattr(stair, "name", "") or f"stair {k + 1}"
         checks.append(StairCheck(name, getattr(stair, "global_id", "") or "", stair, tuple(results),
                                  _flights_of(stair), tuple(getattr(stair, "notes", ()))))
+    if stored and checks and all(hasattr(c.stair, "global_id") for c in checks):
+        checks = _with_stored(path, checks)
     ids = [s.id for s in sets]
     if constraints and "model" not in ids:
         ids.insert(0, "model")
     return checks, build_report(path, checks, ids, coverage)
+
+
+def _with_stored(path, checks: list[StairCheck]) -> list[StairCheck]:
+    """``checks`` with the stored constraints' results appended to the stair each governs."""
+    from dataclasses import replace
+
+    from .stored import check_stored
+
+    if Path(path).suffix.lower() == ".ifc":
+        # most files store no constraint: a byte search spares parsing the model a second time
+        with open(path, "rb") as fh:
+            if b"IFCRELASSOCIATESCONSTRAINT" not in fh.read():
+                return checks
+    by_stair: dict[str, list[RuleResult]] = {}
+    for gid, result in check_stored(path):
+        by_stair.setdefault(gid, []).append(result)
+    out = []
+    for c in checks:
+        extra = by_stair.pop(c.global_id, [])
+        out.append(replace(c, results=c.results + tuple(extra)) if extra else c)
+    rest = [r for results in by_stair.values() for r in results]
+    if rest:
+        out.append(StairCheck("elements outside the stairs", "", None, tuple(rest), ()))
+    return out
 
 
 def build_report(path, checks: Sequence[StairCheck], codes: Sequence[str], coverage: float) -> dict:
