@@ -277,7 +277,10 @@ def test_an_edit_fails_exactly_the_constraints_that_bound_it(tmp_path):
 
     out = tmp_path / "after.json"
     assert main(["check", str(edited), "--json", str(out)]) == 1
-    failed = {(r["rule"], r["flight"]) for r in _stored(json.loads(out.read_text())) if r["status"] == "fail"}
+    report = json.loads(out.read_text())
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.validate(report, json.loads((REPO / "scan2ifc" / "schemas" / "check_report.schema.json").read_text()))
+    failed = {(r["rule"], r["flight"]) for r in _stored(report) if r["status"] == "fail"}
     # 0.21 m breaks the design's equal risers (175 mm), DIN's 190 mm and Neufert's 2R + G
     # (2 x 210 + 280 = 700 > 650 mm), on flight 1 only; the going, width and counts still hold
     assert failed == {("stored.HALF_TURN_STAIR_LEFT.equal_risers", 0), ("stored.din18065-general.riser_height", 0),
@@ -368,3 +371,29 @@ def test_ids_requires_types_and_materials(tmp_path):
     assert status["Flights are typed and have a material"] is False
     assert status["Landings are typed and have a material"] is False
     assert status["Stair design as a type"] is True
+
+
+def test_ifc2x3_constraint_on_a_property():
+    """IFC2X3 has no ReferencePath: an IfcPropertyConstraintRelationship names the property."""
+    import ifcopenshell.guid
+
+    from scan2ifc.rules.stored import results_of
+
+    f = ifcopenshell.file(schema="IFC2X3")  # another tool's file, built entity by entity
+    g = ifcopenshell.guid.new
+    fl = f.create_entity("IfcStairFlight", GlobalId=g(), Name="F")
+    prop = f.createIfcPropertySingleValue("RiserHeight", None, f.createIfcPositiveLengthMeasure(0.2), None)
+    ps = f.create_entity("IfcPropertySet", GlobalId=g(), Name="Pset_StairFlightCommon", HasProperties=[prop])
+    f.create_entity("IfcRelDefinesByProperties", GlobalId=g(), RelatedObjects=[fl], RelatingPropertyDefinition=ps)
+    limit = f.create_entity("IfcMeasureWithUnit", f.createIfcLengthMeasure(0.19), None)
+    metric = f.create_entity("IfcMetric", Name="m", ConstraintGrade="HARD", Benchmark="LESSTHANOREQUALTO",
+                             DataValue=limit)
+    obj = f.create_entity("IfcObjective", Name="x.riser", ConstraintGrade="HARD", ObjectiveQualifier="CODECOMPLIANCE",
+                          BenchmarkValues=metric)
+    f.createIfcPropertyConstraintRelationship(obj, [prop], None, None)
+    f.createIfcRelAssociatesConstraint(g(), None, None, None, [fl], "intent", obj)
+    ((stair, r),) = results_of(read_metrics(f))
+    assert stair == "" and r.rule_id == "stored.x.riser" and r.status == "fail"
+    assert r.actual == pytest.approx(0.2) and r.limit.max == pytest.approx(0.19) and r.unit == "m"
+    prop.NominalValue = f.createIfcPositiveLengthMeasure(0.18)
+    assert results_of(read_metrics(f))[0][1].status == "pass"

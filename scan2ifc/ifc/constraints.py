@@ -14,7 +14,10 @@ judge them. A reference path is read in the forms tools write:
 * an attribute of the element (``RiserHeight``, one step);
 * the schema's long form (``IsDefinedBy`` / ``RelatingPropertyDefinition`` /
   ``HasProperties`` with the set's and the property's names in
-  ``InstanceName``).
+  ``InstanceName``);
+* IFC2X3, whose IfcMetric has no ReferencePath: the properties an
+  ``IfcPropertyConstraintRelationship`` relates to the constraint (looked up
+  by name in the element's property sets).
 
 A value derived from others (2R + G) is recomputed when the objective's
 Description states its formula as ``formula: <Pset.Prop> = <expression>``
@@ -34,7 +37,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import ifcopenshell
-import ifcopenshell.util.constraint
 import ifcopenshell.util.element
 import ifcopenshell.util.unit
 
@@ -180,6 +182,26 @@ def _raw_property(element, pset: str, prop: str):
     return None
 
 
+def _related_properties(f) -> dict[int, list[str]]:
+    """IFC2X3: constraint id -> names of the properties IfcPropertyConstraintRelationship relates to it."""
+    out: dict[int, list[str]] = {}
+    try:
+        rels = f.by_type("IfcPropertyConstraintRelationship")
+    except RuntimeError:  # not in this schema
+        return out
+    for rel in rels:
+        if rel.RelatingConstraint is not None:
+            out.setdefault(rel.RelatingConstraint.id(), []).extend(str(p.Name) for p in rel.RelatedProperties or ())
+    return out
+
+
+def _by_name(psets: Mapping[str, Mapping], prop: str) -> tuple[Any, str]:
+    for pset, props in psets.items():
+        if prop in props:
+            return props[prop], f"{pset}.{prop}"
+    return None, f"?.{prop}"
+
+
 def _evaluate(expr: str, values: Mapping[str, float]) -> float | None:
     """A formula over ``Pset.Prop`` names: numbers, + - * /, atan, sqrt, abs; None if any name is missing."""
     names: dict[str, str] = {}
@@ -247,7 +269,9 @@ def _metrics(constraint) -> list:
         return [constraint]
     out = []
     if constraint.is_a("IfcObjective"):
-        for c in ifcopenshell.util.constraint.get_metrics(constraint):
+        values = constraint.BenchmarkValues
+        # IFC2X3 holds one metric, IFC4 a list
+        for c in [values] if isinstance(values, ifcopenshell.entity_instance) else values or ():
             out += _metrics(c)
     return out
 
@@ -262,6 +286,7 @@ def read_metrics(path_or_file) -> list[StoredMetric]:
     rels = f.by_type("IfcRelAssociatesConstraint")
     out: list[StoredMetric] = []
     psets_of: dict[int, dict] = {}
+    related = _related_properties(f) if rels else {}
     for rel in sorted(rels, key=lambda r: r.id()):
         con = rel.RelatingConstraint
         if con is None:
@@ -276,7 +301,12 @@ def read_metrics(path_or_file) -> list[StoredMetric]:
             stair, flight = _stair_of(element)
             for metric in _metrics(con):
                 limit_raw = metric.DataValue
-                value, _, ref = _lookup(element, psets, _steps(metric.ReferencePath))
+                path = getattr(metric, "ReferencePath", None)  # IFC4 on
+                names = related.get(metric.id()) or related.get(con.id()) or []
+                if path is None and names:
+                    value, ref = _by_name(psets, names[0])
+                else:
+                    value, _, ref = _lookup(element, psets, _steps(path))
                 vtype = _value_type(limit_raw)
                 if "." in ref and not vtype:
                     vtype = _value_type(_raw_property(element, *ref.split(".", 1)))

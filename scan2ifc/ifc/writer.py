@@ -41,6 +41,15 @@ What goes into the file (IFC4 by default, IFC4X3 on request):
   ``Scan2Ifc_FitResiduals`` and code-check results in ``Scan2Ifc_CodeChecks``
   (per rule ``<rule>.Status``, ``.Actual``, ``.Uncertainty``, ``.Limit``,
   ``.Unit``, ``.Message``).
+* the design as types, a material on every element, and the rules of the design
+  and of the checked codes as IFC constraints (``IfcStairType`` /
+  ``IfcStairFlightType`` / ``IfcSlabType`` / ``IfcRailingType``,
+  ``IfcRelAssociatesMaterial``, ``IfcObjective`` + ``IfcMetric`` +
+  ``IfcRelAssociatesConstraint``): see :mod:`scan2ifc.ifc.parametric`. The
+  derived values those rules bound are in the psets above:
+  ``Scan2Ifc_StairFlight`` StepRule (2R + G), Pitch, OpenRisers (when
+  measured); ``Scan2Ifc_Stair`` RiserSum, FlightAngle<a>To<b>;
+  ``Scan2Ifc_Landing`` Width and Depth (across and along the flight below).
 * GlobalIds are ``uuid5(guid_seed + element path)``, the header time stamp is
   fixed: the same models and seed give a byte-identical file.
 """
