@@ -187,9 +187,13 @@ def test_run_material_option_reaches_the_ifc_settings(monkeypatch):
 # --------------------------------------------------------------------------- constraints
 def _rule_list(template: str, codes) -> tuple[int, int]:
     """Design rules and code rules as the data files state them, read without scan2ifc."""
-    design = json.loads((REPO / "templates" / "stairs" / f"{template.lower()}.json").read_text())["constraints"]
+    tpl = json.loads((REPO / "templates" / "stairs" / f"{template.lower()}.json").read_text())
+    # the stated constraints, and each parameter's range (a landing's only where the layout has a landing)
+    has_landing = any(p["part"] == "landing" for p in tpl["layout"])
+    ranges = [k for k, p in tpl["parameters"].items() if (p.get("min") is not None or p.get("max") is not None)
+              and (has_landing or not k.startswith("landing_"))]
     code = sum(len(json.loads((REPO / "templates" / "codes" / f"{c}.json").read_text())["rules"]) for c in codes)
-    return len(design), code
+    return len(tpl["constraints"]) + len(ranges), code
 
 
 @pytest.mark.parametrize("name", ["HALF_TURN_STAIR_LEFT", "TWO_QUARTER_TURN_STAIR_RIGHT", "HALF_WINDING_STAIR_LEFT",

@@ -23,7 +23,10 @@ writes the same in open IFC, beside the measured instances the writer builds:
   ``IfcMaterialLayerSetUsage``, layers downwards from its top), a handrail
   type an ``IfcMaterialProfileSet`` with the swept disk's circle.
 * **constraints**, IFC's constraint resource: every rule of the design (the
-  template's ``constraints``) as an ``IfcObjective`` DESIGNINTENT, and every
+  template's ``constraints``, and the range ``[min, max]`` of each of its
+  parameters, on the property that shows it: ``risers_2`` on flight 2's
+  ``NumberOfRiser``, ``landing_length_1`` on landing 1's
+  ``Scan2Ifc_Landing.Depth``) as an ``IfcObjective`` DESIGNINTENT, and every
   rule of each requested stair code as an ``IfcObjective`` CODECOMPLIANCE,
   both HARD. Each objective holds one ``IfcMetric`` per bound
   (GREATERTHANOREQUALTO min, LESSTHANOREQUALTO max, EQUALTO) whose DataValue
@@ -113,6 +116,8 @@ def template_of(m: StairModel):
     """The model's design file, or None when it cannot be found (a design file moved away)."""
     from ..stairs.templates import load_template
 
+    if m.template in ("", "MEASURED"):  # fitted without a design (see fit_template)
+        return None
     try:
         return load_template(m.template)
     except Scan2IfcError as exc:
@@ -367,7 +372,8 @@ def flight_angle_pairs(m: StairModel, tpl) -> list[tuple[int, int]]:
 
 
 def design_rules(f, m: StairModel, tpl, stair, flights, landings) -> list[Rule]:
-    """Every rule of the design as a DESIGNINTENT objective (see the module docstring)."""
+    """Every rule of the design as a DESIGNINTENT objective: the template's constraints, then
+    its parameters' ranges (see the module docstring)."""
     tol = DESIGN_TOLERANCE
     bottom, top = m.storey_elevations[0], m.storey_elevations[-1]
     n = sum(fl.risers for fl in m.flights)
@@ -415,7 +421,50 @@ def design_rules(f, m: StairModel, tpl, stair, flights, landings) -> list[Rule]:
                               + _range(f, "Scan2Ifc_Landing", "Depth", "m", width - tol), tuple(landings)))
         else:  # a rule this element set cannot carry (equal goings without a straight step, ...)
             log.debug("%s: design rule %s has nothing to bind", m.template, kind)
+    # the design's parameter ranges: what values the family admits
+    for pname, prm in (tpl.parameters.items() if tpl is not None else ()):
+        if prm.min is None and prm.max is None:
+            continue
+        target = _parameter_target(pname, m, flights, landings)
+        if target is None or not target[0]:
+            log.debug("%s: parameter %s has nothing to bind", m.template, pname)
+            continue
+        products, pset, prop, unit = target
+        lo, hi = prm.min, prm.max
+        if unit == "1":
+            lo = None if lo is None else math.ceil(lo)
+            hi = None if hi is None else math.floor(hi)
+        words = prm.description or pname.replace("_", " ")
+        rules.append(Rule(f"{m.template}.{pname}", "DESIGNINTENT",
+                          f"{words} The design admits {pname} in [{prm.min}, {prm.max}] {prm.unit}.",
+                          _range(f, pset, prop, unit, lo, hi), tuple(products)))
     return rules
+
+
+def _parameter_target(name: str, m: StairModel, flights, landings):
+    """(elements, property set, property, unit) a template parameter shows as, or None."""
+    straight = [e for fl, e in zip(m.flights, flights) if not fl.winder and fl.treads > 0]
+    plain = {
+        "riser_height": (flights, "Pset_StairFlightCommon", "RiserHeight", "m"),
+        "going": (straight, "Pset_StairFlightCommon", "TreadLength", "m"),
+        "width": (flights, "Scan2Ifc_StairFlight", "Width", "m"),
+        "nosing": (straight, "Pset_StairFlightCommon", "NosingLength", "m"),
+        "waist": (flights, "Pset_StairFlightCommon", "WaistThickness", "m"),
+        "landing_thickness": (landings, "Scan2Ifc_Landing", "Thickness", "m"),
+    }
+    if name in plain:
+        return plain[name]
+    part = re.fullmatch(r"(risers|winder_steps|landing_length|well)_(\d+)", name)
+    if part is None:
+        return None
+    kind, i = part.group(1), int(part.group(2)) - 1
+    if kind in ("risers", "winder_steps"):
+        if not 0 <= i < len(flights):
+            return None
+        return [flights[i]], "Pset_StairFlightCommon", "NumberOfRiser" if kind == "risers" else "NumberOfTreads", "1"
+    if not 0 <= i < len(landings):
+        return None
+    return [landings[i]], "Scan2Ifc_Landing", "Depth" if kind == "landing_length" else "Well", "m"
 
 
 def requested_codes(checks: Sequence[Mapping[str, Any]] | None, codes: Sequence[str] | None) -> list[str]:

@@ -540,8 +540,9 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
                 props.update(_measured_props(nm, meas))
             b.pset(ent, "Scan2Ifc_MeasurementQuality", props)
 
+    turns = [p.turn for p in tpl.layout if p.kind == "landing"] if tpl is not None else []
     for j, (lm, ent) in enumerate(zip(m.landings, landings)):
-        _landing(b, m, lm, ent, off, body_ctx)
+        _landing(b, m, lm, ent, off, body_ctx, half=j < len(turns) and abs(turns[j]) == 180)
 
     for k, ent in railings:
         fl = m.flights[k]
@@ -705,7 +706,7 @@ def _flight_geometry(b: _Builder, m: StairModel, k: int, fl: FlightModel, ent, b
     return vol
 
 
-def _landing(b: _Builder, m: StairModel, lm: LandingModel, ent, off, body_ctx) -> None:
+def _landing(b: _Builder, m: StairModel, lm: LandingModel, ent, off, body_ctx, half: bool = False) -> None:
     f = b.file
     pts = np.asarray(lm.outline, float)
     if _polygon_area(pts) < 0:
@@ -734,6 +735,8 @@ def _landing(b: _Builder, m: StairModel, lm: LandingModel, ent, off, body_ctx) -
         # extents the design's landing rule bounds
         "Depth": f.createIfcPositiveLengthMeasure(_f(along.max() - along.min())),
         "Width": f.createIfcPositiveLengthMeasure(_f(across.max() - across.min())),
+        # a half-space landing spans both flights and the well between them
+        "Well": f.createIfcLengthMeasure(_f(across.max() - across.min() - 2 * fb.width)) if half else None,
     })
 
 
