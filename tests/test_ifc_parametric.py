@@ -168,7 +168,7 @@ def test_bad_material():
 
 
 def test_run_material_option_reaches_the_ifc_settings(monkeypatch):
-    import scan2ifc.pipeline as pipeline
+    from scan2ifc import pipeline
     from scan2ifc.pipeline import default_config
 
     assert default_config()["ifc"]["material"] == "auto"
@@ -266,7 +266,7 @@ def _stored(report):
 
 
 def test_an_edit_fails_exactly_the_constraints_that_bound_it(tmp_path):
-    m, path = _written(tmp_path)
+    _, path = _written(tmp_path)
     out = tmp_path / "before.json"
     assert main(["check", str(path), "--json", str(out)]) == 0
     before = _stored(json.loads(out.read_text()))
@@ -401,3 +401,20 @@ def test_ifc2x3_constraint_on_a_property():
     assert r.actual == pytest.approx(0.2) and r.limit.max == pytest.approx(0.19) and r.unit == "m"
     prop.NominalValue = f.createIfcPositiveLengthMeasure(0.18)
     assert results_of(read_metrics(f))[0][1].status == "pass"
+
+
+@pytest.mark.parametrize("name", sorted(TEMPLATES))
+def test_every_design_keeps_its_own_rules(tmp_path, name):
+    """A design built from its template meets every rule the IFC states for it (none is vacuous:
+    the RiserHeight edit above breaks them)."""
+    from scan2ifc.rules.stored import check_stored
+
+    t = TEMPLATES[name]
+    v = t.defaults()
+    v.update(going=0.31, width=1.45, nosing=0.03, waist=0.2, landing_thickness=0.25)
+    m = t.build(v, top_elevation=None, handrail_height=0.95, name=name)
+    path = tmp_path / "d.ifc"
+    write_ifc([m], path)
+    own = [r for _, r in check_stored(path) if r.rule_id.startswith(f"stored.{name}.")]
+    assert len(own) >= len(t.constraints)
+    assert [r.message for r in own if r.status != "pass"] == []

@@ -216,7 +216,10 @@ class Parametric:
               rail_d: float) -> str:
         """Type and material every element of one stair; returns the material used."""
         kind = stair_material(m, self.material)
-        r4 = lambda x: round(float(x), 4)  # noqa: E731  types are equal to 0.1 mm
+
+        def r4(x):  # types are equal to 0.1 mm
+            return round(float(x), 4)
+
         straight = [fl for fl in m.flights if not fl.winder] or list(m.flights)
         s0 = straight[0]
         design = {
@@ -414,11 +417,17 @@ def design_rules(f, m: StairModel, tpl, stair, flights, landings) -> list[Rule]:
                               f"{ANGLE_TOLERANCE:g} deg)",
                               _range(f, "Scan2Ifc_Stair", f"FlightAngle{a}To{b}", "deg", lo, hi), (stair,)))
         elif kind == "landing_width_equals_flight_width" and landings:
+            # a quarter-space landing is also at least as deep as the flight is wide; a straight or
+            # half-space landing's depth is its own parameter (landing_length)
+            turns = [p.turn for p in tpl.layout if p.kind == "landing"] if tpl is not None else []
+            quarter = len(turns) == len(landings) and all(abs(t) == 90 for t in turns)
+            bounds = _range(f, "Scan2Ifc_Landing", "Width", "m", width - tol)
+            if quarter:
+                bounds += _range(f, "Scan2Ifc_Landing", "Depth", "m", width - tol)
             rules.append(Rule(name, "DESIGNINTENT", f"{words or 'landings are as wide as their flights'}: "
-                              f"Scan2Ifc_Landing.Width (across the flight below) and Depth (along it) at least "
-                              f"{width * 1000:.0f} mm",
-                              _range(f, "Scan2Ifc_Landing", "Width", "m", width - tol)
-                              + _range(f, "Scan2Ifc_Landing", "Depth", "m", width - tol), tuple(landings)))
+                              f"Scan2Ifc_Landing.Width (across the flight below)"
+                              f"{' and Depth (along it)' if quarter else ''} at least {width * 1000:.0f} mm",
+                              bounds, tuple(landings)))
         else:  # a rule this element set cannot carry (equal goings without a straight step, ...)
             log.debug("%s: design rule %s has nothing to bind", m.template, kind)
     # the design's parameter ranges: what values the family admits
