@@ -418,3 +418,15 @@ def test_every_design_keeps_its_own_rules(tmp_path, name):
     own = [r for _, r in check_stored(path) if r.rule_id.startswith(f"stored.{name}.")]
     assert len(own) >= len(t.constraints)
     assert [r.message for r in own if r.status != "pass"] == []
+
+
+def test_read_metrics_in_the_files_length_unit(tmp_path):
+    """Limits and values come back in metres whatever the file's unit (here millimetres)."""
+    _, path = _written(tmp_path, codes=("din18065-general",))
+    f = ifcopenshell.open(str(path))
+    (unit,) = [u for u in f.by_type("IfcSIUnit") if u.UnitType == "LENGTHUNIT"]
+    unit.Prefix = "MILLI"  # now every length of the file reads in mm: 0.175 mm risers, 0.19 mm limits
+    rows = [x for x in read_metrics(f) if x.objective == "din18065-general.riser_height"]
+    assert rows and all(x.unit == "m" for x in rows)
+    assert {round(x.actual, 9) for x in rows} == {round(2.8 / 16 / 1000, 9)}
+    assert sorted({round(x.limit, 9) for x in rows}) == [0.00014, 0.00019]
