@@ -49,7 +49,8 @@ What goes into the file (IFC4 by default, IFC4X3 on request):
   derived values those rules bound are in the psets above:
   ``Scan2Ifc_StairFlight`` StepRule (2R + G), Pitch, OpenRisers (when
   measured); ``Scan2Ifc_Stair`` RiserSum, FlightAngle<a>To<b>;
-  ``Scan2Ifc_Landing`` Width and Depth (across and along the flight below).
+  ``Scan2Ifc_Landing`` Width and Depth (across and along the flight below) and,
+  for a half-space landing, Well.
 * GlobalIds are ``uuid5(guid_seed + element path)``, the header time stamp is
   fixed: the same models and seed give a byte-identical file.
 """
