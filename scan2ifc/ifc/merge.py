@@ -497,7 +497,8 @@ def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, tar
     new_storeys: dict[float, Any] = {}
     contained: dict[int, list] = {}
     added = []
-    for k, (i, m, stair) in enumerate(zip(indices, local, scratch.by_type("IfcStair"))):
+    placed = []
+    for i, m, stair in zip(indices, local, scratch.by_type("IfcStair")):
         bottom = m.storey_elevations[0]
         near = min(storeys, key=lambda s: abs(s[0] - bottom), default=None)
         if near is not None and abs(near[0] - bottom) <= storey_tolerance:
@@ -512,15 +513,22 @@ def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, tar
                 log.info("no storey of the model at %+.3f m (within %.2f m): a new storey is added",
                          bottom, storey_tolerance)
             storey = new_storeys[key]
-        # the stair relative to the model's storey (the scratch model's storey stands at the stair's bottom)
+        # the stair relative to the model's storey (the scratch model's storey stands at the stair's bottom),
+        # through an anchor of its own that stands for that storey's placement: every stair is anchored
+        # before any is copied, as a relationship shared by several stairs (a type, a material) brings
+        # the others' parts along with the first
         pl = stair.ObjectPlacement
         world = _world(pl)
         if storey.ObjectPlacement is not None:
             rel = np.linalg.solve(_world(storey.ObjectPlacement), world)
-            migrator.migrated_ids[pl.PlacementRelTo.id()] = storey.ObjectPlacement.id()
+            anchor = scratch.create_entity("IfcLocalPlacement", RelativePlacement=_axis2(scratch, np.eye(4)))
+            pl.PlacementRelTo = anchor
+            migrator.migrated_ids[anchor.id()] = storey.ObjectPlacement.id()
         else:
             rel, pl.PlacementRelTo = world, None
         pl.RelativePlacement = _axis2(scratch, rel)
+        placed.append((i, stair, storey, elevation, new))
+    for i, stair, storey, elevation, new in placed:
         copied = _copy_stair(scratch, stair, f, migrator)
         clash = [g for g in copied if g in existing_guids]
         if clash:
