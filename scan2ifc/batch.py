@@ -31,7 +31,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .atomic import write_text
-from .errors import ParameterError, ReadError
+from .errors import ParameterError, ReadError, WriteError
+from .outputs import check_outputs
 
 log = logging.getLogger(__name__)
 
@@ -115,6 +116,7 @@ def process_scan(scan: str, outdir: str, stem: str, options: Mapping[str, Any]) 
             xlsx=planned.get("xlsx"),
             dyn=planned.get("dyn"),
             report=planned.get("report"),
+            units=options.get("units"),
         )
         row.update(_summarise(result))
         row["outputs"] = ";".join(Path(p).name for p in result.outputs.values())
@@ -173,6 +175,7 @@ def run_batch(
     dyn: bool = False,
     report: bool = False,
     resume: bool = True,
+    units: str | None = None,
 ) -> BatchSummary:
     """Process every scan in ``inputs`` on Dask and write ``summary.csv`` / ``summary.json``.
 
@@ -186,6 +189,12 @@ def run_batch(
     config : pipeline.toml passed to every scan
     xlsx, dyn, report : also write these exports per scan
     resume : skip scans already complete in ``outdir``
+    units : unit of every scan's coordinates (default: the config's, ``auto``)
+
+    Raises
+    ------
+    WriteError
+        (before any work) an output of some scan would overwrite an input, or the folder takes no files.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -197,8 +206,17 @@ def run_batch(
     if workers is not None and workers < 1:
         raise ParameterError(f"The 'workers' parameter of run_batch must be an int in [1, inf). Got {workers!r} instead.")
     out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    options = {"config": str(config) if config else None, "xlsx": xlsx, "dyn": dyn, "report": report}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WriteError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    planned = [("-o", out / name) for name in ("summary.csv", "summary.json")]
+    for scan in scans:
+        stem = output_stem(scan, scans)
+        planned += [(f"-o ({scan.name})", p) for p in _planned_outputs(out, stem, xlsx, dyn, report).values()]
+        planned.append((f"-o ({scan.name})", out / f"{stem}.result.json"))
+    check_outputs([*scans, config], planned)
+    options = {"config": str(config) if config else None, "xlsx": xlsx, "dyn": dyn, "report": report, "units": units}
     t0 = time.perf_counter()
     rows: dict[str, dict] = {}
     todo = []

@@ -4,8 +4,17 @@ Subcommands live one per module in :mod:`scan2ifc.commands`; each module
 defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
 ``scan2ifc SCAN -o OUT.ifc`` (no subcommand) means ``scan2ifc run SCAN -o OUT.ifc``.
 
-Only this module prints errors and chooses exit codes: 0 success, 1 a check
-failed, 2 bad input or usage, 3 no staircase found.
+Only this module prints errors and chooses exit codes:
+
+- 0 success;
+- 1 a requested check failed (a stair-code rule, ``evaluate --max-error``);
+- 2 bad input, bad usage, or an unusable output location (an output that is an
+  input, a missing or read-only folder, a full disk): one line naming the path;
+- 3 no staircase found (with a hint on the units where the scale looks wrong);
+- 4 an internal error, i.e. a bug: one line, rerun with ``--debug`` for the traceback;
+- 130 / 143 / 129 interrupted by Ctrl-C / SIGTERM / SIGHUP (temporary files removed).
+
+``-v``, ``-q`` and ``--debug`` work anywhere on the command line.
 """
 
 from __future__ import annotations
@@ -15,13 +24,17 @@ import importlib
 import logging
 import os
 import pkgutil
+import signal
 import sys
 import traceback
 
 from . import __version__
-from .errors import Scan2IfcError
+from .errors import Scan2IfcError, Terminated
 
 DEFAULT_COMMAND = "run"
+#: exit code of an internal error (a bug)
+EXIT_INTERNAL = 4
+BUG_HINT = "this is a bug: rerun with --debug for the traceback and report it with that output"
 
 
 def _command_modules():
@@ -35,23 +48,29 @@ def _command_modules():
     return mods
 
 
-def _common() -> argparse.ArgumentParser:
+def _common(defaults: bool = True) -> argparse.ArgumentParser:
+    """The output-control options. The subcommands' copies have no defaults (argparse would let a
+    subcommand's default overwrite a value given before the subcommand, e.g. ``scan2ifc --debug run``)."""
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("output control")
-    g.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug logs)")
-    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, warnings and errors only")
-    g.add_argument("--debug", action="store_true", help="show the full traceback on errors")
+    kw = {} if defaults else {"default": argparse.SUPPRESS}
+    g.add_argument("-v", "--verbose", action="count", help="more log output (-vv for debug logs)",
+                   **(kw or {"default": 0}))
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar, warnings and errors only", **kw)
+    g.add_argument("--debug", action="store_true", help="show the full traceback on errors", **kw)
     return common
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
-    common = _common()
     parser = argparse.ArgumentParser(
         prog="scan2ifc",
         description="Turn a laser scan of a building interior into a parametric IFC staircase.",
-        epilog="Without a subcommand, 'scan2ifc SCAN -o OUT.ifc' runs the whole pipeline (see 'scan2ifc run -h').",
-        parents=[common],
+        epilog="Without a subcommand, 'scan2ifc SCAN -o OUT.ifc' runs the whole pipeline (see 'scan2ifc run -h'). "
+               "Exit codes: 0 success, 1 a check failed, 2 bad input or output location, 3 no staircase, "
+               "4 internal error.",
+        parents=[_common()],
     )
+    common = _common(defaults=False)
     parser.add_argument("--version", action="version", version=f"scan2ifc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers = {}
@@ -90,6 +109,52 @@ def _setup_progress(args) -> None:
         progress.set_reporter(None)
 
 
+def _raise_terminated(signum, frame):
+    raise Terminated(signum)
+
+
+def _install_signals() -> dict:
+    """SIGTERM and SIGHUP end the run like Ctrl-C (an exception: every temporary file is removed on the
+    way out); SIGXFSZ is ignored so that a file-size limit makes the write fail (EFBIG) instead of
+    killing the process. Returns the previous handlers (only the main thread may set them)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous = {}
+    wanted = {"SIGTERM": _raise_terminated, "SIGHUP": _raise_terminated, "SIGXFSZ": signal.SIG_IGN}
+    for name, handler in wanted.items():
+        sig = getattr(signal, name, None)
+        if sig is None:
+            continue
+        try:
+            previous[sig] = signal.signal(sig, handler)
+        except (OSError, ValueError):  # pragma: no cover
+            pass
+    return previous
+
+
+def _restore_signals(previous: dict) -> None:
+    for sig, handler in previous.items():
+        try:
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        except (OSError, ValueError, TypeError):  # pragma: no cover
+            pass
+
+
+def _subject(args) -> str:
+    """The file a run is about, for messages that have no path of their own."""
+    for name in ("scan", "file", "result"):
+        value = getattr(args, name, None)
+        if value:
+            return str(value)
+    for name in ("clouds", "inputs"):
+        value = getattr(args, name, None)
+        if value:
+            return str(value[0])
+    return "scan2ifc"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -104,8 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    for name, default in (("verbose", 0), ("quiet", False), ("debug", False)):
+        if getattr(args, name, None) is None:
+            setattr(args, name, default)
     _setup_logging(args)
     _setup_progress(args)
+    previous = _install_signals()
     try:
         return int(handlers[args.command](args) or 0)
     except Scan2IfcError as exc:
@@ -116,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     except MemoryError:
         if args.debug:
             traceback.print_exc()
-        print("scan2ifc: error: out of memory; downsample the scan (--voxel) or process it in tiles", file=sys.stderr)
+        print(f"scan2ifc: error: {_subject(args)}: out of memory; downsample the scan (--voxel), lower "
+              "[pipeline] tile_above to process it in tiles, or set --max-memory", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` and the like: not an error
         try:
@@ -124,17 +194,34 @@ def main(argv: list[str] | None = None) -> int:
         except OSError:
             pass
         return 0
+    except Terminated as exc:
+        print(f"scan2ifc: {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("scan2ifc: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        if args.debug:
+            traceback.print_exc()
+        if exc.filename is None:
+            print(f"scan2ifc: internal error: {type(exc).__name__}: {exc} ({BUG_HINT})", file=sys.stderr)
+            return EXIT_INTERNAL
+        # a file the library opened without its own check: the user's input or location, not a bug
+        print(f"scan2ifc: error: {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except Exception as exc:  # a bug: still one line unless --debug
         if args.debug:
             traceback.print_exc()
-        print(f"scan2ifc: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", file=sys.stderr)
-        return 1
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(f"scan2ifc: internal error: {type(exc).__name__}{': ' + text if text else ''} ({BUG_HINT})",
+              file=sys.stderr)
+        return EXIT_INTERNAL
     finally:
         from . import progress
+        from .atomic import remove_temporaries
 
+        remove_temporaries()
+        _restore_signals(previous)
         progress.set_reporter(None)
 
 

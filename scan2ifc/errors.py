@@ -51,3 +51,17 @@ def check_param(ok: bool, name: str, func: str, expected: str, got) -> None:
         raise ParameterError(
             f"The {name!r} parameter of {func} must be {expected}. Got {got!r} instead."
         )
+
+
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop (SIGTERM, SIGHUP): unwinds like Ctrl-C, removing temporary files."""
+
+    def __init__(self, signum: int):
+        import signal
+
+        self.signum = int(signum)
+        try:
+            name = signal.Signals(self.signum).name
+        except ValueError:  # pragma: no cover
+            name = f"signal {self.signum}"
+        super().__init__(f"terminated by {name}; temporary files removed")

@@ -32,7 +32,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .atomic import staged
 from .errors import NoStairFound, ParameterError, ReadError
+from .io.units import UNIT_SCALE, convert_units, unit_hint  # noqa: F401  (re-exported: the units section moved to io)
 from .types import PointCloud, StairModel, StairParameters
 
 log = logging.getLogger(__name__)
@@ -67,11 +69,10 @@ PIPELINE_DEFAULTS: dict[str, Any] = {
     "tile_above": 30_000_000,
 }
 
-UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
 
 # settings the pipeline passes itself (data, or chosen per run) and that the config must not set
 _RESERVED = {
-    "read": {"path"},
+    "read": {"path", "units"},
     "level": {"cloud", "labels"},
     "classify": {"cloud", "model"},
     "extract": {"cloud", "labels"},
@@ -174,36 +175,6 @@ def config_to_toml(cfg: Mapping[str, Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-# --------------------------------------------------------------------------- units
-def convert_units(cloud: PointCloud, units: str = "auto") -> tuple[PointCloud, float]:
-    """Scale a cloud to metres; return it with the factor applied.
-
-    ``auto`` trusts metres unless the extent is implausible for a building
-    interior scan: over 1000 units across means millimetres (or centimetres
-    when the millimetre reading would be under 5 m). Feet cannot be told from
-    the extent alone: pass ``units="ft"``; the pipeline warns afterwards when the
-    measured risers look like feet.
-    """
-    if units not in UNIT_SCALE and units != "auto":
-        raise ParameterError(
-            f"The 'units' parameter of convert_units must be one of auto, {', '.join(UNIT_SCALE)}. Got {units!r} instead."
-        )
-    if units == "auto":
-        extent = float(np.max(np.ptp(cloud.xyz, axis=0))) if len(cloud) else 0.0
-        if extent > 1000.0:
-            units = "mm" if extent / 1000.0 >= 5.0 else "cm"
-            log.warning(
-                "%s: the scan is %.0f units across, implausible in metres for a building interior; "
-                "reading it as %s (use --units to override)", cloud.source or "scan", extent, units,
-            )
-        else:
-            units = "m"
-    scale = UNIT_SCALE[units]
-    if scale == 1.0:
-        return cloud, 1.0
-    return PointCloud(cloud.xyz * scale, cloud.attributes, np.round(cloud.offset * scale), cloud.source), scale
-
-
 # --------------------------------------------------------------------------- result
 @dataclass(frozen=True)
 class PipelineResult:
@@ -242,6 +213,7 @@ def _check_kwargs(cfg, codes):
     return kw
 
 
+@staged()  # every output appears, or none is replaced: the renames wait for the end of the run
 def run_pipeline(
     scan: str | os.PathLike | PointCloud,
     output: str | os.PathLike | None = None,
@@ -257,6 +229,7 @@ def run_pipeline(
     json_path: str | os.PathLike | None = None,
     report: str | os.PathLike | None = None,
     read_options: Mapping[str, Any] | None = None,
+    report_timings: bool = False,
 ) -> PipelineResult:
     """Scan to IFC: read, level, classify, extract, fit, check, write.
 
@@ -270,7 +243,8 @@ def run_pipeline(
     codes : stair-code rule sets to check (default: the [check] section)
     units : unit of the scan's coordinates (default: the [pipeline] section, ``auto``)
     seed : seed for everything random
-    xlsx, dyn, json_path, report : optional exports
+    xlsx, dyn, json_path, report : optional exports (written together at the end, or none of them)
+    report_timings : put the run-time table into the HTML report (which then differs from run to run)
 
     Raises
     ------
@@ -290,7 +264,8 @@ def run_pipeline(
     from .progress import timed
 
     tiled = None
-    if not isinstance(scan, PointCloud) and pipe["tile_above"] and _declared_points(scan, read_options) > pipe["tile_above"]:
+    declared = 0 if isinstance(scan, PointCloud) else _declared_points(scan, read_options)
+    if _tiles_needed(declared, pipe["tile_above"], scan, read_options):
         from .classify import load_default_model, load_model
         from .tiling import classify_tiled
 
@@ -316,7 +291,7 @@ def run_pipeline(
                 stairs = _by_geometry(cloud, cfg)
     point_count = tiled.point_count if tiled is not None else len(cloud)
     if not stairs:
-        raise NoStairFound(f"{source}: no staircase found in {point_count:,} points")
+        raise NoStairFound(f"{source}: no staircase found in {point_count:,} points{unit_hint(cloud)}")
 
     fit = _stage("fit")
     with timed("fit", timings):
@@ -365,7 +340,8 @@ def run_pipeline(
         from .report import render_report
 
         t0 = time.perf_counter()
-        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks, timings=timings, title=Path(source).name)
+        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks,
+                      timings=timings if report_timings else None, title=Path(source).name)
         timings["report"] = time.perf_counter() - t0
         outputs["report"] = str(report)
     return result
@@ -404,6 +380,27 @@ def _declared_points(scan, read_options) -> int:
         close = getattr(st.chunks, "close", None)
         if close is not None:
             close()
+
+
+def _tiles_needed(declared: int, tile_above: int, scan, read_options) -> bool:
+    """Whether the scan goes the tiled path (over ``tile_above`` points); an untiled run that would not
+    fit the memory budget is refused here, with one line, rather than by the kernel's OOM killer."""
+    from .io._common import human_bytes, memory_budget
+    from .resources import estimate
+
+    if not declared:
+        return False
+    if tile_above and declared > tile_above:
+        return True
+    need = estimate(declared)
+    budget = memory_budget(dict(read_options or {}).get("max_memory_bytes"))
+    if need > budget:
+        raise ReadError(
+            f"{scan}: its {declared:,} points need about {human_bytes(need)} untiled, over the memory budget of "
+            f"{human_bytes(budget)}; set [pipeline] tile_above below {declared:,} to process it in tiles, "
+            "or raise --max-memory"
+        )
+    return False
 
 
 def _read_level_classify(scan, cfg, pipe, read_options, timings):

@@ -301,7 +301,7 @@ def test_dynamo_graph_wiring(workbook, tmp_path):
         by_type.setdefault(n.get("FunctionSignature") or n["ConcreteType"], []).append(n)
     (fp,) = by_type["CoreNodeModels.Input.Filename, CoreNodeModels"]
     assert (dyn.parent / fp["InputValue"].replace("\\", "/")).resolve() == xlsx.resolve()
-    assert Path(fp["HintPath"]) == xlsx.resolve()
+    assert fp["HintPath"] == fp["InputValue"]  # no absolute path in the graph (byte-identical wherever written)
     (imp,) = by_type["DSOffice.Data.OpenXMLImportExcel@string,string,int,int,bool"]
     feeding = {c["End"]: outs[c["Start"]] for c in g["Connectors"]}
     assert feeding[imp["Inputs"][0]["Id"]] is fp

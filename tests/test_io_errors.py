@@ -170,7 +170,7 @@ def test_write_interrupted_midway_leaves_no_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(ply, "write", half_then_fail)
     target = tmp_path / "full.ply"
-    with pytest.raises(WriteError, match=r"full\.ply: cannot write it \(No space left on device\)"):
+    with pytest.raises(WriteError, match=r"full\.ply: cannot write: No space left on device"):
         io.write(PointCloud(np.zeros((2, 3))), target)
     assert list(tmp_path.iterdir()) == []
 
@@ -184,10 +184,14 @@ def test_read_settings_are_keyword_arguments():
     """pipeline.toml's [read] section is read()'s keyword arguments."""
     import inspect
 
+    from scan2ifc.pipeline import default_config
+
     params = inspect.signature(io.read).parameters
     assert [p for p in params if params[p].kind is inspect.Parameter.KEYWORD_ONLY] == [
-        "columns", "delimiter", "skip_rows", "max_memory_bytes",
+        "columns", "delimiter", "skip_rows", "max_memory_bytes", "units",
     ]
+    # units is the pipeline's own setting ([pipeline] units), not a second one in [read]
+    assert list(default_config()["read"]) == ["columns", "delimiter", "skip_rows", "max_memory_bytes"]
 
 
 def test_text_option_on_a_binary_format_is_ignored_with_a_warning(tmp_path, caplog):

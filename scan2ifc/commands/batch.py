@@ -7,6 +7,8 @@ HELP = "process many scans on Dask (a local cluster, or --scheduler tcp://host:p
 
 
 def add_arguments(parser) -> None:
+    from ..io.units import UNIT_CHOICES
+
     parser.add_argument("inputs", nargs="+", help="folders, scan files or glob patterns")
     parser.add_argument("-o", "--output", required=True, help="output folder (IFC per scan, summary.csv/json)")
     parser.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
@@ -17,6 +19,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dyn", action="store_true", help="also write the Dynamo graph (and its Excel sheet) per scan")
     parser.add_argument("--report", action="store_true", help="also write the HTML report per scan")
     parser.add_argument("--no-resume", action="store_true", help="reprocess scans already complete in the output folder")
+    parser.add_argument("--units", choices=UNIT_CHOICES,
+                        help="unit of every scan's coordinates (default auto: over 1000 units across is mm or cm)")
 
 
 def run(args) -> int:
@@ -25,6 +29,7 @@ def run(args) -> int:
     s = run_batch(
         args.inputs, args.output, scheduler=args.scheduler, workers=args.workers, memory_limit=args.memory_limit,
         config=args.config, xlsx=args.xlsx, dyn=args.dyn, report=args.report, resume=not args.no_resume,
+        units=args.units,
     )
     ok = sum(r["status"] == "ok" for r in s.rows)
     if not args.quiet:

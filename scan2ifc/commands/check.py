@@ -33,6 +33,14 @@ def run(args) -> int:
     from ..rules import DEFAULT_CODES, render_table
     from ..rules.files import check_file
 
+    from pathlib import Path
+
+    from ..errors import ReadError
+    from ..outputs import check_outputs
+
+    if Path(args.file).is_dir():
+        raise ReadError(f"{args.file}: is a directory; give an .ifc file or a params .json")
+    check_outputs([args.file, *[c for c in (args.code or ()) if c.endswith(".json")]], [("--json", args.json)])
     checks, report = check_file(args.file, args.code or DEFAULT_CODES, coverage=args.coverage,
                                 constraints=not args.no_constraints, railings=not args.no_railings,
                                 headroom=args.headroom)

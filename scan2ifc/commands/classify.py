@@ -19,7 +19,7 @@ def add_arguments(parser) -> None:
                         help="average class probabilities over the model's radius (10 cm if it has none) first")
     smooth.add_argument("--no-smooth", action="store_false", dest="smooth",
                         help="take each representative's own most probable class (default: as the model was scored)")
-    add_read_arguments(parser)
+    add_read_arguments(parser, units=True)
 
 
 def run(args) -> int:
@@ -28,7 +28,11 @@ def run(args) -> int:
     from ..classify import classify_file
     from ..classify.metrics import _name
     from ..io.options import read_kwargs
+    from ..outputs import check_outputs
+    from ..resources import check_classify_memory
 
+    check_outputs([args.scan, args.model], [("-o", args.output)])
+    check_classify_memory(args.scan, read_kwargs(args), voxel_size=args.voxel_size)
     result = classify_file(args.scan, args.output, model=args.model, proba=args.proba, voxel_size=args.voxel_size,
                            smooth=args.smooth, read_options=read_kwargs(args))
     if not args.quiet:

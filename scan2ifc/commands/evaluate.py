@@ -43,6 +43,9 @@ def run(args) -> int:
     from ..atomic import write_text
     from ..report import evaluate, read_stairs, read_truth_or_measurements
 
+    from ..outputs import check_outputs
+
+    check_outputs([args.result, args.truth], [("--json", args.json_out)])
     table = evaluate(read_stairs(args.result), read_truth_or_measurements(args.truth), max_distance=args.max_distance)
     print(table.to_text())
     if args.json_out:

@@ -16,19 +16,36 @@ def add_arguments(parser) -> None:
     parser.add_argument("--unlabelled", action="store_true",
                         help="the scan has no labels (a raw RGB-D frame): level it on its floor and look for "
                              "tread chains among all points")
-    add_read_arguments(parser)
+    add_read_arguments(parser, units=True)
 
 
 def run(args) -> int:
+    from ..errors import NoStairFound
+    from ..outputs import check_outputs
     from ..stairs import write_stair_parameters
 
-    stairs = write_stair_parameters(args.scan, args.output, method=args.method, unlabelled=args.unlabelled,
-                                    read_options=_read_options(args))
+    check_outputs([args.scan], [("-o", args.output)])
+    try:
+        stairs = write_stair_parameters(args.scan, args.output, method=args.method, unlabelled=args.unlabelled,
+                                        read_options=_read_options(args))
+    except NoStairFound as exc:
+        raise NoStairFound(f"{exc}{_unit_hint(args)}") from None
     for s in stairs:
         flights = ", ".join(f"{f.risers} x {f.riser_height.value * 1000:.1f} mm / going {f.going.value * 1000:.0f} mm"
                             for f in s.flights)
         print(f"{s.name}: {s.stair_type} ({s.turn}), {flights}, width {s.flights[0].width.value:.3f} m")
     return 0
+
+
+def _unit_hint(args) -> str:
+    """The unit hint for "no staircase found", from the scan's bounds (read again: only on that failure)."""
+    from ..io import read
+    from ..io.units import unit_hint
+
+    try:
+        return unit_hint(read(args.scan, **_read_options(args)))
+    except Exception:  # the hint is a courtesy; the failure it explains stands
+        return ""
 
 
 def _read_options(args) -> dict:

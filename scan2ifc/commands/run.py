@@ -8,6 +8,7 @@ HELP = "scan to IFC: read, level, classify, extract, fit, check and write (the d
 
 def add_arguments(parser) -> None:
     from ..io.options import add_read_arguments
+    from ..io.units import UNIT_CHOICES
 
     parser.add_argument("scan", help="point cloud: PLY, LAS/LAZ, E57, PCD, XYZ/TXT/CSV/PTS")
     parser.add_argument("-o", "--output", required=True, help="IFC file to write")
@@ -15,19 +16,41 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dyn", help="also write the Dynamo graph that reads the Excel sheet")
     parser.add_argument("--json", dest="json_path", help="also write the measured parameters as JSON")
     parser.add_argument("--report", help="also write an HTML report with figures")
+    parser.add_argument("--report-timings", action="store_true",
+                        help="put the run time of each stage into the report (it then differs from run to run)")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--template", help="force a stair template (name or file)")
     parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
     parser.add_argument("--code", action="append", dest="codes", help="stair-code rule set to check (repeatable)")
-    parser.add_argument("--units", choices=["auto", "m", "cm", "mm", "ft", "in"], help="unit of the scan's coordinates")
+    parser.add_argument("--units", choices=UNIT_CHOICES,
+                        help="unit of the scan's coordinates (default auto: over 1000 units across is mm or cm)")
     parser.add_argument("--seed", type=int, help="seed for everything random (default 0)")
     add_read_arguments(parser)
 
 
+def outputs(args) -> list[tuple[str, object]]:
+    """Every file this run writes, by the option that names it (other outputs are added here)."""
+    from pathlib import Path
+
+    implied = Path(args.dyn).with_suffix(".xlsx") if args.dyn and not args.xlsx else None
+    return [("-o", args.output), ("--json", args.json_path), ("--xlsx", args.xlsx), ("--dyn", args.dyn),
+            ("the --dyn's sheet", implied), ("--report", args.report)]
+
+
+def inputs(args) -> list:
+    """Every file this run reads."""
+    from pathlib import Path
+
+    template = args.template if args.template and Path(args.template).is_file() else None
+    return [args.scan, args.config, args.model, template]
+
+
 def run(args) -> int:
     from ..io.options import read_kwargs
+    from ..outputs import check_outputs
     from ..pipeline import run_pipeline, summary_lines
 
+    check_outputs(inputs(args), outputs(args))
     result = run_pipeline(
         args.scan,
         args.output,
@@ -42,6 +65,7 @@ def run(args) -> int:
         json_path=args.json_path,
         report=args.report,
         read_options=read_kwargs(args),
+        report_timings=args.report_timings,
     )
     if not args.quiet:
         print("\n".join(summary_lines(result)))

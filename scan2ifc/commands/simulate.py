@@ -27,15 +27,19 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     import math
 
+    from ..atomic import staged
+    from ..outputs import check_outputs
     from ..synth import simulate, write_scan, write_truth
 
+    check_outputs([], [("-o", args.output), ("--truth", args.truth)])
     scan = simulate(
         args.stair_type, args.turn, args.seed, n_points=int(args.points), stations=args.stations,
         noise=args.noise, mode=args.mode, two_stairs=args.two_stairs, offset=args.offset,
         rotation=None if args.rotation is None else math.radians(args.rotation),
     )
-    write_scan(scan.cloud, args.output)
-    if args.truth:
-        write_truth(scan.truth, args.truth)
+    with staged():  # the scan and its truth appear together
+        write_scan(scan.cloud, args.output)
+        if args.truth:
+            write_truth(scan.truth, args.truth)
     print(f"{args.output}: {len(scan.cloud)} points, {len(scan.truth['stairs'])} staircase(s)")
     return 0

@@ -24,18 +24,28 @@ def add_arguments(parser) -> None:
     parser.add_argument("--report", help="metrics JSON (default: MODEL.metrics.json)")
     parser.add_argument("--png", help="confusion-matrix PNG (default: MODEL.confusion.png)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the split and the trees (default 0)")
-    add_read_arguments(parser)
+    add_read_arguments(parser, units=True)
 
 
 def run(args) -> int:
+    from pathlib import Path
+
+    from ..atomic import staged
     from ..classify import format_report, train_to_files
     from ..io.options import read_kwargs
+    from ..outputs import check_outputs
 
-    result = train_to_files(
-        args.clouds, args.output, report=args.report, png=args.png, label_field=args.label_field,
-        label_map=args.label_map, split=args.split, test_size=args.test_size, estimator=args.estimator,
-        n_estimators=args.trees, max_depth=args.max_depth, random_state=args.seed, read_options=read_kwargs(args),
-    )
+    out = Path(args.output)
+    stem = out.name[:-4] if out.name.endswith(".npz") else out.name  # the defaults of train_to_files
+    check_outputs(args.clouds, [("-o", out), ("--report", args.report or out.with_name(stem + ".metrics.json")),
+                                ("--png", args.png or out.with_name(stem + ".confusion.png"))])
+    with staged():  # the model, its metrics and its figure appear together
+        result = train_to_files(
+            args.clouds, args.output, report=args.report, png=args.png, label_field=args.label_field,
+            label_map=args.label_map, split=args.split, test_size=args.test_size, estimator=args.estimator,
+            n_estimators=args.trees, max_depth=args.max_depth, random_state=args.seed,
+            read_options=read_kwargs(args),
+        )
     print(f"trained on {len(result.train_scenes)} scene(s), {result.n_train_rows} representatives; "
           f"held out: {', '.join(result.test_scenes) or '20% of the points'}")
     print(format_report(result.metrics))

@@ -30,7 +30,8 @@ the graph multiplies the sheet's metres by a "metres to project length unit" num
 other projects).
 
 The file path node holds the path of the workbook relative to the ``.dyn`` (Dynamo
-resolves it against the graph's folder) and the absolute path as its hint.
+resolves it against the graph's folder), also as its hint: the graph holds no absolute
+path, so it is the same bytes wherever it is written.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from ..atomic import write_text
+from ..atomic import staged_file, write_text
 from ..errors import check_param
 from .excel import COL, flight_count, read_parameter_sheet
 
@@ -242,7 +243,9 @@ def build_dynamo_graph(
     file_node = g.node(
         "CoreNodeModels.Input.Filename, CoreNodeModels", "ExtensionNode", "File Path", 0, 0,
         outputs=[("", "File Path")], description="Allows you to select a file on the system to get its file path.",
-        is_input=True, HintPath=str(excel_abs), InputValue=_relative_path(excel_abs, path.resolve().parent),
+        # no absolute path: the same graph wherever it is written (Dynamo resolves both against the graph's folder)
+        is_input=True, HintPath=_relative_path(excel_abs, path.resolve().parent),
+        InputValue=_relative_path(excel_abs, path.resolve().parent),
     )
     sheet_node = g.node(
         "CoreNodeModels.Input.StringInput, CoreNodeModels", "StringInputNode", "Sheet Name", 0, 140,
@@ -444,7 +447,8 @@ def export_dynamo(
     python_engine : {"CPython3", "IronPython2"}
         Engine of the Python node that lists the stair's runs.
     """
-    rows = read_parameter_sheet(excel_path, sheet=sheet)
+    # the workbook may be staged beside its target, not renamed yet (outputs appear together)
+    rows = read_parameter_sheet(staged_file(excel_path), sheet=sheet)
     n = flight_count(rows, path=f"{excel_path} [{sheet}]")
     graph = build_dynamo_graph(path, excel_path, flights=n, sheet=sheet, length_unit=length_unit, python_engine=python_engine)
     write_text(path, json.dumps(graph, indent=2))

@@ -31,6 +31,7 @@ from typing import Any, Sequence
 
 from ..atomic import atomic_path
 from ..errors import WriteError, check_param
+from ..reproducible import deterministic_zip, fixed_time
 from ..types import StairModel
 from . import tables
 
@@ -230,11 +231,15 @@ def export_excel(
         {3: _FINE_FORMAT, 4: _FINE_FORMAT, 6: _FINE_FORMAT},
     )
 
+    # openpyxl stamps the workbook and its ZIP members with the current time: the same
+    # staircase must give the same bytes, so every time is the fixed one (SOURCE_DATE_EPOCH)
+    wb.properties.created = wb.properties.modified = fixed_time()
     try:
         with atomic_path(path, suffix=".xlsx") as tmp:
             wb.save(tmp)
+            tmp.write_bytes(deterministic_zip(tmp.read_bytes()))
     except OSError as exc:
-        raise WriteError(f"{path}: cannot write the workbook ({exc.strerror or exc})") from exc
+        raise WriteError(f"{path}: cannot write: {exc.strerror or exc}") from None
     log.info("wrote %s (%d staircase(s))", path, len(models))
 
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -487,18 +488,55 @@ def _agrees(quantity: str, stated: float, measured: float) -> bool:
 
 
 # --------------------------------------------------------------------------- the reader
+_STEP_MAGIC = b"ISO-10303-21;"
+_STEP_END = b"END-ISO-10303-21;"
+_UNRESOLVED = re.compile(r"Instance reference (#\d+) used by instance (#\d+)[^\n]*not found")
+
+
+def _check_complete(path, p: Path) -> None:
+    """Refuse a STEP file that was cut short: it must end with its ``END-ISO-10303-21;`` trailer
+    (ifcopenshell reads a truncated file as if whole, with the entities it got)."""
+    with open(p, "rb") as fh:
+        head = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n")
+        if not head.startswith(_STEP_MAGIC):
+            return  # not a STEP file (ifcXML, ifcZIP): ifcopenshell judges it
+        fh.seek(max(0, p.stat().st_size - 4096))
+        tail = fh.read().rstrip(b" \t\r\n\x00\x1a")
+    if not tail.endswith(_STEP_END):
+        raise ReadError(f"{path}: truncated or damaged IFC (it does not end with END-ISO-10303-21;)")
+
+
 def _open(path):
     import ifcopenshell
 
     p = Path(path)
+    if p.is_dir():
+        raise ReadError(f"{path}: is a directory, not an IFC file")
     if not p.is_file():
         raise ReadError(f"{path}: no such file")
     if p.stat().st_size == 0:
         raise ReadError(f"{path}: the file is empty")
     try:
-        return ifcopenshell.open(str(p))
+        _check_complete(path, p)
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    try:
+        ifcopenshell.get_log()  # drain: what is logged next is this file's
+    except Exception:  # pragma: no cover - older ifcopenshell
+        pass
+    try:
+        f = ifcopenshell.open(str(p))
     except Exception as exc:
         raise ReadError(f"{path}: not a readable IFC file ({type(exc).__name__}: {exc})") from None
+    try:
+        log_text = ifcopenshell.get_log()
+    except Exception:  # pragma: no cover
+        log_text = ""
+    missing = _UNRESOLVED.search(log_text or "")
+    if missing:
+        raise ReadError(f"{path}: truncated or damaged IFC (entity {missing.group(1)}, used by "
+                        f"{missing.group(2)}, is missing)")
+    return f
 
 
 def _storey_levels(f, scale: float) -> list[float]:

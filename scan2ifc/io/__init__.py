@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
-from ..errors import ParameterError, ReadError, WriteError
+from ..errors import ParameterError, ReadError, WriteError, check_param
 from ..types import PointCloud
+from .units import UNIT_CHOICES, UNIT_SCALE, convert_units
 
 log = logging.getLogger(__name__)
 
@@ -177,6 +178,7 @@ def read(
     delimiter: str | None = None,
     skip_rows: int | None = None,
     max_memory_bytes: int | str | None = None,
+    units: str | None = None,
 ) -> PointCloud:
     """Read a point-cloud file; the format comes from the extension.
 
@@ -195,6 +197,10 @@ def read(
     max_memory_bytes : int or str, optional
         Refuse files whose arrays would need more (bytes, or a size like ``"8G"``);
         default 60 % of the available memory.
+    units : {"auto", "m", "cm", "mm", "ft", "in"}, optional
+        Scale the coordinates to metres (:func:`scan2ifc.io.units.convert_units`;
+        ``auto`` reads a scan over 1000 units across as mm or cm, with a warning);
+        default: as stored.
 
     Returns
     -------
@@ -211,11 +217,14 @@ def read(
         file, no points, non-numeric rows, over the memory budget.
     """
     opts = _validated(columns=columns, delimiter=delimiter, skip_rows=skip_rows, max_memory_bytes=max_memory_bytes)
+    if units is not None and units != "auto" and units not in UNIT_SCALE:
+        check_param(False, "units", "read", "one of " + ", ".join(UNIT_CHOICES), units)
     path = _check_readable(path)
     fmt = _format_for(path, ReadError)
     kw = _options(fmt, opts, "read")
     try:
-        return fmt.load().read(path, **kw)
+        cloud = fmt.load().read(path, **kw)
+        return cloud if units is None else convert_units(cloud, units)[0]
     except ReadError:
         raise
     except MemoryError:

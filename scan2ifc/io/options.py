@@ -32,9 +32,16 @@ def _rows(text: str) -> int:
     return value
 
 
-def add_read_arguments(parser: argparse.ArgumentParser, memory: bool = True) -> None:
-    """Add ``--columns``, ``--delimiter``, ``--skip-rows`` and (``memory``) ``--max-memory`` to ``parser``."""
+def add_read_arguments(parser: argparse.ArgumentParser, memory: bool = True, units: bool = False) -> None:
+    """Add ``--columns``, ``--delimiter``, ``--skip-rows``, (``memory``) ``--max-memory`` and (``units``)
+    ``--units`` to ``parser``."""
     g = parser.add_argument_group("reading the point cloud")
+    if units:
+        from .units import UNIT_CHOICES
+
+        g.add_argument("--units", choices=UNIT_CHOICES, default="auto", dest="read_units",
+                       help="unit of the scan's coordinates (default auto: a scan over 1000 units across is read "
+                            "as mm or cm, with a warning; feet and inches must be given)")
     g.add_argument(
         "--columns", metavar="NAMES",
         help="text files: name every column in order, e.g. 'x,y,z,r,g,b,intensity,label' ('_' skips one); "
@@ -60,4 +67,6 @@ def read_kwargs(args: argparse.Namespace) -> dict:
         value = getattr(args, name, None)
         if value is not None:
             out[name] = value
+    if getattr(args, "read_units", None) is not None:
+        out["units"] = args.read_units
     return out
