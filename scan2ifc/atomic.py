@@ -13,6 +13,7 @@ exceptions) removes them: :func:`remove_temporaries` is the last resort.
 
 from __future__ import annotations
 
+import glob
 import os
 import tempfile
 from contextlib import contextmanager
@@ -32,13 +33,19 @@ def _umask() -> int:
     return mask
 
 
+def _siblings(tmp: str) -> list[str]:
+    """Files a writer made from the temporary's name: ifcopenshell writes ``<tmp>.<random>.tmp`` and renames it."""
+    return glob.glob(glob.escape(tmp) + ".*")
+
+
 def _unlink(tmp: str) -> None:
-    try:
-        os.unlink(tmp)
-    except FileNotFoundError:
-        pass
-    except OSError:  # pragma: no cover - nothing better to do while failing
-        pass
+    for name in [tmp, *_siblings(tmp)]:
+        try:
+            os.unlink(name)
+        except FileNotFoundError:
+            pass
+        except OSError:  # pragma: no cover - nothing better to do while failing
+            pass
     _TEMPORARIES.discard(tmp)
 
 
@@ -56,8 +63,10 @@ def write_failure(path, exc: BaseException, tmp: str | None = None) -> WriteErro
         reason = exc.strerror or str(exc) or type(exc).__name__
         return WriteError(f"{path}: cannot write: {reason}")
     if isinstance(exc, RuntimeError) and tmp is not None:
+        # the partial file is the largest of the temporary and its writer's own temporaries
+        partial = max([tmp, *_siblings(tmp)], key=lambda f: os.path.getsize(f) if os.path.exists(f) else -1)
         try:
-            with open(tmp, "ab") as fh:
+            with open(partial, "ab") as fh:
                 fh.write(b"\0")
                 fh.flush()
                 os.fsync(fh.fileno())

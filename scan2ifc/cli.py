@@ -100,6 +100,14 @@ def _setup_logging(args) -> None:
     root.addHandler(handler)
 
 
+def _remove_log_handler() -> None:
+    """Take the CLI's handler off again: it holds this run's stderr (a caller may log after main returns)."""
+    root = logging.getLogger("scan2ifc")
+    for h in list(root.handlers):
+        if getattr(h, "_scan2ifc_cli", False):
+            root.removeHandler(h)
+
+
 def _setup_progress(args) -> None:
     from . import progress
 
@@ -223,6 +231,7 @@ def main(argv: list[str] | None = None) -> int:
         remove_temporaries()
         _restore_signals(previous)
         progress.set_reporter(None)
+        _remove_log_handler()
 
 
 def entry() -> None:  # console-script entry point

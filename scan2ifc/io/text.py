@@ -310,6 +310,10 @@ def read(path, columns=None, delimiter=None, skip_rows: int = 0, max_memory_byte
     df = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
     if len(df) == 0:
         raise ReadError(f"{path}: the file holds no points")
+    if lay.count is not None and len(df) < lay.count:
+        # fewer rows than the count line declares: the file ends early (a cut copy, a full disk)
+        raise ReadError(f"{path}: truncated: its point count line says {lay.count:,} points, the file holds "
+                        f"{len(df):,}")
     if lay.count is not None and lay.count != len(df):
         log.warning("%s: its point count line says %d, the file holds %d points", path, lay.count, len(df))
     xyz, attrs = _common.assemble(plan, lambda name: df[index[name]].to_numpy())
