@@ -271,7 +271,10 @@ def estimate_up(
     sensor = -np.asarray(cloud.offset, float)
     # (judged on the sample, not the thinned flat points: one surface per line of
     # sight is a property of the whole depth image)
-    if isinstance(up_hint, str) and up_hint == "z" and _camera_frame(xyz - sensor):
+    # a labelled cloud went through the classifier: a room scan, not a camera frame (frames are extracted
+    # unlabelled). Its floor-, ceiling- and tread-labelled sample, seen from the corner of a scan moved to
+    # its minimum, passes for one field of view and would be levelled upside down: no translation may do that
+    if isinstance(up_hint, str) and up_hint == "z" and labels is None and _camera_frame(xyz - sensor):
         # an RGB-D frame in the camera's axes (z the optical axis): "z" cannot be meant
         log.info("the points lie in a camera's field of view: levelling on the floor instead of z")
         up_hint = "auto"
