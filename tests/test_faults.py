@@ -505,3 +505,41 @@ def test_a_failing_output_replaces_no_other(tmp_path):
         write_text(b, "new b")
     assert a.read_text() == "new a" and b.read_text() == "new b"
     assert json.dumps(sorted(p.name for p in tmp_path.iterdir())) == '["a.txt", "b.txt"]'
+
+
+def test_a_folder_without_write_permission_is_refused_before_any_work(tmp_path, scan, capsys, monkeypatch):
+    """As root (CI) permission bits do not stop a write, so the probe's own failure is simulated: the
+    check must rest on trying to create a file, not on the bits (os.access is wrong for root and ACLs)."""
+    import tempfile
+
+    real = tempfile.mkstemp
+    ro = tmp_path / "readonly"
+    ro.mkdir()
+
+    def mkstemp(*args, dir=None, **kwargs):
+        if dir is not None and Path(dir).resolve() == ro.resolve():
+            raise PermissionError(13, "Permission denied")
+        return real(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    for argv in ([scan, "-o", tmp_path / "x.ifc", "--json", ro / "p.json"],
+                 [scan, "-o", tmp_path / "x.ifc", "--report", ro / "r.html"],
+                 ["extract", scan, "-o", ro / "p.json"]):
+        line = refused(capsys, argv, 2, inputs=[scan], folder=tmp_path)
+        assert line.endswith(": cannot write: Permission denied") and str(ro) in line
+        assert not (tmp_path / "x.ifc").exists()
+
+
+def test_truncated_json_inputs_are_refused(tmp_path, capsys):
+    from scan2ifc.stairs.templates import load_template
+    from scan2ifc.types import to_dict
+
+    doc = json.dumps({"stairs": [to_dict(load_template("HALF_TURN_STAIR_LEFT").build())]})
+    whole = tmp_path / "p.json"
+    whole.write_text(doc)
+    rng = np.random.default_rng(SEED)
+    for frac in rng.uniform(0.05, 0.95, 4):
+        cut = tmp_path / "cut.json"
+        cut.write_text(doc[: int(len(doc) * frac)])
+        for argv in (["check", cut], ["evaluate", cut, "--truth", whole], ["evaluate", whole, "--truth", cut]):
+            refused(capsys, argv, 2, "cut.json", inputs=[cut, whole], folder=tmp_path)
