@@ -136,6 +136,8 @@ def _install_signals() -> dict:
         if sig is None:
             continue
         try:
+            if handler is not signal.SIG_IGN and signal.getsignal(sig) is signal.SIG_IGN:
+                continue  # ignored on purpose by whoever started us (nohup): keep running
             previous[sig] = signal.signal(sig, handler)
         except (OSError, ValueError):  # pragma: no cover
             pass

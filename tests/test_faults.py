@@ -366,6 +366,8 @@ def _subprocess(script: str, *args, limit: int | None = None, **popen):
            "PYTHONDONTWRITEBYTECODE": "1"}
 
     def pre():
+        for sig in (signal.SIGTERM, signal.SIGHUP):  # as a terminal would start it, even under nohup
+            signal.signal(sig, signal.SIG_DFL)
         if limit is not None:
             import resource
 
@@ -543,3 +545,14 @@ def test_truncated_json_inputs_are_refused(tmp_path, capsys):
         cut.write_text(doc[: int(len(doc) * frac)])
         for argv in (["check", cut], ["evaluate", cut, "--truth", whole], ["evaluate", whole, "--truth", cut]):
             refused(capsys, argv, 2, "cut.json", inputs=[cut, whole], folder=tmp_path)
+
+
+def test_a_hangup_ignored_by_whoever_started_us_stays_ignored(monkeypatch):
+    """Under nohup SIGHUP is ignored on purpose: the CLI must not turn it back into an ending."""
+    from scan2ifc import cli
+
+    monkeypatch.setattr(signal, "getsignal", lambda sig: signal.SIG_IGN if sig == signal.SIGHUP else None)
+    installed = {}
+    monkeypatch.setattr(signal, "signal", lambda sig, handler: installed.setdefault(sig, handler))
+    cli._install_signals()
+    assert signal.SIGHUP not in installed and installed[signal.SIGTERM] is cli._raise_terminated

@@ -10,7 +10,7 @@ def add_arguments(parser) -> None:
     from ..io.options import add_read_arguments
 
     parser.add_argument("scan", help="point cloud: PLY, LAS/LAZ, E57, PCD, XYZ/TXT/CSV/PTS")
-    parser.add_argument("-o", "--output", required=True, help="labelled cloud to write (integer 'label' field)")
+    parser.add_argument("-o", "--output", required=True, help="labelled cloud to write (integer 'label' field; coordinates in metres)")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--proba", action="store_true", help="also write every class probability (proba_<class>)")
     parser.add_argument("--voxel", type=float, dest="voxel_size", help="base voxel size in metres (default: the model's)")
