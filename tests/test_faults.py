@@ -39,7 +39,9 @@ def tiny_cloud(n: int = 400, seed: int = SEED, scale: float = 1.0) -> PointCloud
     return PointCloud(xyz, {
         "intensity": rng.uniform(0, 1, n).astype(np.float32),
         "rgb": rng.integers(0, 255, (n, 3)).astype(np.uint8),
-        "label": rng.choice(np.array([11, 33, 55], dtype=np.int32), n),
+        # walls and floors only: a read that succeeds ends at once with "no staircase" (exit 3), so the
+        # fuzz cases cost the reader's time, not an extraction's on noise
+        "label": rng.choice(np.array([11, 33], dtype=np.int32), n),
     })
 
 
@@ -262,6 +264,8 @@ def _corruptions(name: str, data: bytes) -> list[tuple[str, bytes]]:
             cases.append(("huge count", data[: m.start()] + huge + data[m.end():]))
     if name.endswith((".las", ".laz")):  # the legacy uint32 count at byte 107, LAS 1.4's uint64 at 247
         cases.append(("legacy count, which LAS 1.4 may ignore", data[:107] + (2 ** 32 - 1).to_bytes(4, "little") + data[111:]))
+        # a VLR count no file can hold (laspy would loop over it for tens of seconds)
+        cases.append(("huge VLR count", data[:100] + (2 ** 31).to_bytes(4, "little") + data[104:]))
         if data[25] >= 4:
             cases.append(("huge count", data[:247] + (10 ** 12).to_bytes(8, "little") + data[255:]))
     if name.endswith(".pts"):

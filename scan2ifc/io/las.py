@@ -32,9 +32,34 @@ _SKIP = {"X", "Y", "Z", "red", "green", "blue", "intensity", "classification"}
 _NEAR = 2.0e3
 
 
+#: bytes of a VLR's own header: a file cannot hold more VLRs than fit between the header and the points
+_VLR_HEADER = 54
+
+
+def _check_header(path) -> None:
+    """Refuse a public header whose counts cannot be true, before laspy loops over them (a flipped
+    byte in the VLR count made it read for tens of seconds)."""
+    import os
+    import struct
+
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(104)
+    if len(head) < 104 or head[:4] != b"LASF":
+        return  # laspy says what is wrong with it
+    header_size, point_offset, n_vlrs = struct.unpack_from("<HII", head, 94)
+    if point_offset > size:
+        raise ReadError(f"{path}: truncated or corrupt LAS/LAZ file (its points start at byte {point_offset:,}, "
+                        f"the file has {size:,})")
+    room = max(0, point_offset - header_size)
+    if n_vlrs * _VLR_HEADER > room:
+        raise ReadError(f"{path}: corrupt LAS/LAZ header (it declares {n_vlrs:,} VLRs in {room:,} bytes)")
+
+
 def _open(path):
     import laspy
 
+    _check_header(path)
     try:
         return laspy.open(str(path))
     except Exception as exc:  # laspy raises LaspyException, ValueError, struct errors
