@@ -27,9 +27,10 @@ import pkgutil
 import signal
 import sys
 import traceback
+import warnings
 
 from . import __version__
-from .errors import Scan2IfcError, Terminated
+from .errors import ParameterError, Scan2IfcError, Terminated
 
 DEFAULT_COMMAND = "run"
 #: exit code of an internal error (a bug)
@@ -165,6 +166,22 @@ def _subject(args) -> str:
     return "scan2ifc"
 
 
+def _located(exc: Exception, args) -> str:
+    """The error's message, led by the file it concerns when the library did not name one
+    (a parameter check deep in a stage knows the value, not the scan)."""
+    text = str(exc)
+    if not isinstance(exc, ParameterError):  # the other errors lead with their own path
+        return text
+    subject = None
+    for name in ("scan", "file", "result"):
+        if getattr(args, name, None):
+            subject = str(getattr(args, name))
+            break
+    if subject is None or subject in text or os.path.basename(subject) in text:
+        return text
+    return f"{subject}: {text}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -185,12 +202,18 @@ def main(argv: list[str] | None = None) -> int:
     _setup_logging(args)
     _setup_progress(args)
     previous = _install_signals()
+    quiet_warnings = warnings.catch_warnings()
+    quiet_warnings.__enter__()
+    if not args.debug and args.verbose < 2:
+        # numpy / scipy warnings on odd data ("invalid value encountered in divide") are no message to
+        # the user: errors stay one line; -vv or --debug shows them
+        warnings.simplefilter("ignore")
     try:
         return int(handlers[args.command](args) or 0)
     except Scan2IfcError as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"scan2ifc: error: {exc}", file=sys.stderr)
+        print(f"scan2ifc: error: {_located(exc, args)}", file=sys.stderr)
         return exc.exit_code
     except MemoryError:
         if args.debug:
@@ -231,6 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         from .atomic import remove_temporaries
 
         remove_temporaries()
+        quiet_warnings.__exit__(None, None, None)
         _restore_signals(previous)
         progress.set_reporter(None)
         _remove_log_handler()

@@ -560,3 +560,26 @@ def test_a_hangup_ignored_by_whoever_started_us_stays_ignored(monkeypatch):
     monkeypatch.setattr(signal, "signal", lambda sig, handler: installed.setdefault(sig, handler))
     cli._install_signals()
     assert signal.SIGHUP not in installed and installed[signal.SIGTERM] is cli._raise_terminated
+
+
+@pytest.mark.parametrize("shape", ["one point repeated", "three points", "1e15 across", "a plane", "a line",
+                                   "a micrometre across"])
+def test_odd_but_valid_clouds_end_in_one_line_naming_the_file(tmp_path, capsys, shape):
+    rng = np.random.default_rng(SEED)
+    xyz = {
+        "one point repeated": np.ones((1000, 3)),
+        "three points": rng.uniform(0, 1, (3, 3)),
+        "1e15 across": rng.uniform(0, 1, (2000, 3)) * 1e15,
+        "a plane": np.c_[rng.uniform(0, 5, (5000, 2)), np.zeros(5000)],
+        "a line": np.c_[np.linspace(0, 5, 3000), np.zeros((3000, 2))],
+        "a micrometre across": rng.uniform(0, 1e-6, (2000, 3)),
+    }[shape]
+    path = tmp_path / "odd.ply"
+    io.write(PointCloud(xyz, {"intensity": np.full(len(xyz), np.nan, np.float32)}), path)
+    for argv in ([path, "-o", tmp_path / "o.ifc"], ["extract", path, "-o", tmp_path / "o.json", "--unlabelled"]):
+        before = checksums(path)
+        rc = main([str(a) for a in argv])
+        line = one_error_line(capsys)  # numpy / scipy warnings on degenerate data are not shown
+        assert rc in (2, 3) and "odd.ply" in line, line
+        assert checksums(path) == before and leftovers(tmp_path) == []
+        assert not (tmp_path / "o.ifc").exists()
