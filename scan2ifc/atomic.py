@@ -16,6 +16,7 @@ from __future__ import annotations
 import glob
 import os
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -23,8 +24,13 @@ from .errors import Scan2IfcError, WriteError
 
 #: temporary files alive in this process (removed on failure, renamed on success)
 _TEMPORARIES: set[str] = set()
-#: the staging block in progress: (temporary, target) pairs to rename at its end, or None
-_STAGED: list[tuple[str, Path]] | None = None
+#: per thread (two pipelines may run in one process, e.g. a threaded Dask worker): the staging block
+#: in progress, its (temporary, target) pairs to rename at its end, or None
+_LOCAL = threading.local()
+
+
+def _staged_list() -> list[tuple[str, Path]] | None:
+    return getattr(_LOCAL, "staged", None)
 
 
 def _umask() -> int:
@@ -99,8 +105,9 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None):
         yield Path(tmp)
         # mkstemp creates 0600; an output file should get the usual permissions (umask)
         os.chmod(tmp, 0o666 & ~_umask())
-        if _STAGED is not None:
-            _STAGED.append((tmp, path))
+        pending = _staged_list()
+        if pending is not None:
+            pending.append((tmp, path))
         else:
             os.replace(tmp, path)
             _TEMPORARIES.discard(tmp)
@@ -120,33 +127,32 @@ def staged():
     gives the temporary that will become a target (a writer that reads another
     output back, like the Dynamo graph reading its Excel sheet).
     """
-    global _STAGED
-    if _STAGED is not None:
+    if _staged_list() is not None:
         yield
         return
-    _STAGED = []
+    _LOCAL.staged = []
     try:
         yield
-        pending = list(_STAGED)
-        for tmp, target in pending:
+        for tmp, target in list(_LOCAL.staged):
             try:
                 os.replace(tmp, target)
             except OSError as exc:
                 raise WriteError(f"{target}: cannot write: {exc.strerror or exc}") from None
             _TEMPORARIES.discard(tmp)
     except BaseException:
-        for tmp, _ in _STAGED:
+        for tmp, _ in _LOCAL.staged:
             _unlink(tmp)
         raise
     finally:
-        _STAGED = None
+        _LOCAL.staged = None
 
 
 def staged_file(path: str | os.PathLike) -> Path:
     """The file that holds ``path``'s content now: its staged temporary if one waits, else ``path``."""
-    if _STAGED:
+    pending = _staged_list()
+    if pending:
         want = os.path.abspath(path)
-        for tmp, target in reversed(_STAGED):
+        for tmp, target in reversed(pending):
             if os.path.abspath(target) == want:
                 return Path(tmp)
     return Path(path)

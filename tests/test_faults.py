@@ -583,3 +583,25 @@ def test_odd_but_valid_clouds_end_in_one_line_naming_the_file(tmp_path, capsys, 
         assert rc in (2, 3) and "odd.ply" in line, line
         assert checksums(path) == before and leftovers(tmp_path) == []
         assert not (tmp_path / "o.ifc").exists()
+
+
+def test_staging_belongs_to_one_thread(tmp_path):
+    """Two pipelines in one process (a threaded worker): one's staging block must not hold the other's files."""
+    import threading
+
+    from scan2ifc.atomic import staged, write_text
+
+    inside, release = threading.Event(), threading.Event()
+
+    def other():
+        with staged():
+            inside.set()
+            release.wait(10)
+
+    t = threading.Thread(target=other)
+    t.start()
+    inside.wait(10)
+    write_text(tmp_path / "mine.txt", "now")  # not staged: this thread has no block open
+    assert (tmp_path / "mine.txt").read_text() == "now"
+    release.set()
+    t.join(10)
