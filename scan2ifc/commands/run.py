@@ -8,6 +8,7 @@ HELP = "scan to IFC: read, level, classify, extract, fit, check and write (the d
 
 def add_arguments(parser) -> None:
     from ..io.options import add_read_arguments
+    from ..io.units import UNIT_CHOICES
 
     parser.add_argument("scan", help="point cloud: PLY, LAS/LAZ, E57, PCD, XYZ/TXT/CSV/PTS")
     parser.add_argument("-o", "--output", required=True, help="IFC file to write")
@@ -20,11 +21,14 @@ def add_arguments(parser) -> None:
                         help="add the stairs to this IFC2X3 / IFC4 model (written to -o; the model itself is not changed)")
     parser.add_argument("--deviation", help="also write the stair points with their signed distance to the model "
                         "(a 'deviation' scalar field, metres, outside +): .laz, .las, .ply, ...")
+    parser.add_argument("--report-timings", action="store_true",
+                        help="put the run time of each stage into the report (it then differs from run to run)")
     parser.add_argument("--model", help="classifier model file (default: the shipped model)")
     parser.add_argument("--template", help="force a stair template (name or file)")
     parser.add_argument("--config", help="pipeline.toml with per-stage settings (see 'scan2ifc config --print')")
     parser.add_argument("--code", action="append", dest="codes", help="stair-code rule set to check (repeatable)")
-    parser.add_argument("--units", choices=["auto", "m", "cm", "mm", "ft", "in"], help="unit of the scan's coordinates")
+    parser.add_argument("--units", choices=UNIT_CHOICES,
+                        help="unit of the scan's coordinates (default auto: over 1000 units across is mm or cm)")
     parser.add_argument("--seed", type=int, help="seed for everything random (default 0)")
     parser.add_argument("--material", choices=["auto", "concrete", "steel", "timber"],
                         help="the stair's material in the IFC (default auto: concrete on a waist slab, steel "
@@ -32,8 +36,27 @@ def add_arguments(parser) -> None:
     add_read_arguments(parser)
 
 
+def outputs(args) -> list[tuple[str, object]]:
+    """Every file this run writes, by the option that names it (other outputs are added here)."""
+    from pathlib import Path
+
+    implied = Path(args.dyn).with_suffix(".xlsx") if args.dyn and not args.xlsx else None
+    return [("-o", args.output), ("--json", args.json_path), ("--xlsx", args.xlsx), ("--dyn", args.dyn),
+            ("the --dyn's sheet", implied), ("--report", args.report), ("--bcf", args.bcf),
+            ("--deviation", args.deviation)]
+
+
+def inputs(args) -> list:
+    """Every file this run reads."""
+    from pathlib import Path
+
+    template = args.template if args.template and Path(args.template).is_file() else None
+    return [args.scan, args.config, args.model, template, args.into]
+
+
 def run(args) -> int:
     from ..io.options import read_kwargs
+    from ..outputs import check_outputs
     from ..pipeline import run_pipeline, summary_lines
 
     config = args.config
@@ -41,6 +64,7 @@ def run(args) -> int:
         from ..pipeline import load_config
 
         config = load_config(config, {"ifc": {"material": args.material}})
+    check_outputs(inputs(args), outputs(args))
     result = run_pipeline(
         args.scan,
         args.output,
@@ -58,6 +82,7 @@ def run(args) -> int:
         read_options=read_kwargs(args),
         bcf=args.bcf,
         into=args.into,
+        report_timings=args.report_timings,
     )
     if not args.quiet:
         print("\n".join(summary_lines(result)))
