@@ -293,6 +293,9 @@ class StairModel:
     measured: StairParameters | None = None
     name: str = ""
     schema_version: str = SCHEMA_VERSION
+    #: what the fit could not honour, in words (a design rejected for contradicting the
+    #: measurement, a model check that failed); empty when the design agrees with the scan
+    warnings: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------- JSON

@@ -1,12 +1,19 @@
-"""A layout no design describes is still modelled, flight by flight as measured, and written to IFC."""
+"""A layout no design describes, or that no design agrees with, is modelled flight by flight as measured
+and written to IFC; a stair through several storeys is one stair per storey pair."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
+import numpy as np
 import pytest
 
-from scan2ifc.errors import ParameterError
-from scan2ifc.stairs.fit import fit_template
-from scan2ifc.types import Flight, Measured, StairParameters
+from scan2ifc.errors import ParameterError, ReadError
+from scan2ifc.stairs.fit import compare_with_measurement, fit_template
+from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
+from scan2ifc.stairs.templates import TEMPLATE_DIR, load_template, load_templates
+from scan2ifc.types import Flight, Landing, Measured, StairParameters
 
 
 def _flight(start, direction, risers, h, g, w):
@@ -33,7 +40,7 @@ def _six_flights():
 def test_unknown_layout_is_modelled_as_measured(tmp_path):
     p = _six_flights()
     m = fit_template(p)
-    assert m.template == "MEASURED" and len(m.flights) == 6
+    assert m.template == "AS_MEASURED" and len(m.flights) == 6 and "no template has 6 flights" in m.warnings[0]
     for fm, f in zip(m.flights, p.flights):
         assert fm.risers == f.risers and fm.riser_height == pytest.approx(0.15)
         assert fm.going == pytest.approx(0.30) and fm.start == pytest.approx(f.start)
@@ -50,3 +57,156 @@ def test_unknown_layout_is_modelled_as_measured(tmp_path):
 def test_without_fallback_the_mismatch_is_an_error():
     with pytest.raises(ParameterError, match="no design has 6 flights"):
         fit_template(_six_flights(), fallback=False)
+
+
+# --------------------------------------------------------------------------- a fit answers to the measurement
+def _half_turn(x0, y0, z0, n, h, g, w, well=0.2, depth=1.4):
+    """Two flights of ``n`` risers turning left at a half landing; the flights and that landing."""
+    f1 = _flight((x0, y0, z0), (1.0, 0.0), n, h, g, w)
+    zl = f1.end[2]
+    f2 = _flight((f1.end[0], y0 + w + well, zl), (-1.0, 0.0), n, h, g, w)
+    outline = ((f1.end[0], y0 - w / 2), (f1.end[0] + depth, y0 - w / 2),
+               (f1.end[0] + depth, y0 + 1.5 * w + well), (f1.end[0], y0 + 1.5 * w + well))
+    return f1, f2, Landing(Measured(zl, 0.002, 500), outline)
+
+
+def _stacked():
+    """Two half-turn stairs, one per storey, measured as one four-flight chain (issue 21's building):
+    9 + 9 risers of 178.9 mm at a going of 277 mm, then 11 + 11 of 177.3 mm at 270 mm, 1.29 m wide."""
+    w, well = 1.29, 0.2
+    a1, a2, la = _half_turn(0.0, 0.0, 0.0, 9, 0.1789, 0.277, w, well)
+    storey = a2.end[2]
+    b1, b2, lb = _half_turn(0.0, 0.0, storey, 11, 0.1773, 0.270, w, well)
+    # the storey's floor at the head of the lower stair, flush with the floor beside the stairwell
+    x = a2.end[0]
+    floor = Landing(Measured(storey, 0.002, 2000), ((x - 1.5, -w / 2), (x, -w / 2), (x, 1.5 * w + well), (x - 1.5, 1.5 * w + well)),
+                    flight_below=1, flight_above=2)
+    landings = (dataclasses.replace(la, flight_below=0, flight_above=1), floor,
+                dataclasses.replace(lb, flight_below=2, flight_above=3))
+    top = b2.end[2]
+    p = StairParameters(flights=(a1, a2, b1, b2), landings=landings, bottom_elevation=Measured(0.0, 0.002, 1000),
+                        top_elevation=Measured(top, 0.002, 1000), stair_type="NOTDEFINED", turn="left", name="well")
+    return p, (0.0, storey, top)
+
+
+def _as_measured(m, p):
+    assert m.template == "AS_MEASURED" and m.warnings
+    for fm, f in zip(m.flights, p.flights):
+        assert fm.going == pytest.approx(f.going.value, abs=1e-12)
+        assert fm.riser_height == pytest.approx(f.riser_height.value, abs=1e-12)
+        assert fm.width == pytest.approx(f.width.value, abs=1e-12)
+        assert fm.start == pytest.approx(f.start, abs=1e-12)
+
+
+def test_stacked_half_turns_match_no_template_and_are_written_as_measured():
+    p, _ = _stacked()
+    m = fit_template(p)
+    _as_measured(m, p)
+    goings = {t.name: t.parameters["going"].min for t in load_templates().values()}
+    assert all(fm.going not in set(goings.values()) for fm in m.flights)  # no bound reached the model
+    assert "no template agrees" in m.warnings[0] and "THREE_QUARTER_TURN_STAIR" in m.warnings[0]
+    assert compare_with_measurement(m).agrees and m.residuals["agreement_worst_ratio"] == 0.0
+
+
+def test_a_u_without_its_landing_is_written_as_measured():
+    # Jesse.1: a 10-riser and an 8-riser flight side by side, the landing between them not there
+    f1 = _flight((0.0, 0.0, 0.0), (1.0, 0.0), 10, 0.18, 0.235, 1.15)
+    f2 = _flight((f1.end[0], 1.25, f1.end[2]), (-1.0, 0.0), 8, 0.18, 0.23, 1.15)
+    p = StairParameters(flights=(f1, f2), bottom_elevation=Measured(0.0, 0.003, 100),
+                        top_elevation=Measured(3.24, 0.003, 100), stair_type="HALF_TURN_STAIR", turn="left")
+    m = fit_template(p)
+    _as_measured(m, p)
+    # the half-turn design was tried first and its landing depth was a guess
+    assert "HALF_TURN_STAIR_LEFT: landing_length_1 was not measured" in m.warnings[0]
+    # the design is still had on request, and then its guess is there to see
+    forced = fit_template(p, "HALF_TURN_STAIR_LEFT", verify=False)
+    assert forced.template == "HALF_TURN_STAIR_LEFT"
+
+
+def test_a_value_on_its_bound_is_a_failed_fit():
+    # a ladder-like stair: goings of 140 mm, below the straight design's 150 mm minimum
+    f = _flight((0.0, 0.0, 0.0), (0.0, 1.0), 12, 0.2, 0.14, 0.8)
+    p = StairParameters(flights=(f,), bottom_elevation=Measured(0.0), top_elevation=Measured(2.4))
+    m = fit_template(p)
+    _as_measured(m, p)
+    assert "going ends on its bound 150.0 mm" in m.warnings[0]
+    loose = fit_template(p, verify=False)
+    assert loose.flights[0].going == pytest.approx(0.15, abs=1e-6)  # what used to be written
+
+
+def test_tolerances_come_from_the_template_file(tmp_path):
+    rng = np.random.default_rng(3)
+    f = _flight((0.0, 0.0, 0.0), (1.0, 0.0), 12, 0.175, 0.28, 1.1)
+    goings = tuple(0.28 + rng.normal(0, 0.004, 11))
+    f = dataclasses.replace(f, goings=goings, going=Measured(float(np.mean(goings)), 0.0005, 11))
+    p = StairParameters(flights=(f,), bottom_elevation=Measured(0.0), top_elevation=Measured(2.1))
+    good = fit_template(p)
+    assert good.template == "STRAIGHT_RUN_STAIR"
+    worst = compare_with_measurement(good).worst
+    assert good.residuals["agreement_worst_ratio"] == pytest.approx(worst.ratio)
+    assert 0 < worst.ratio <= 1.0
+    data = json.loads((TEMPLATE_DIR / "straight_run_stair.json").read_text())
+    data["name"], data["tolerances"] = "STRICT", {"flight_start": 0.0, "going": 0.0}
+    path = tmp_path / "strict.json"
+    path.write_text(json.dumps(data))
+    assert fit_template(p, str(path)).template == "AS_MEASURED"
+    data["tolerances"] = {"going": -1}
+    path.write_text(json.dumps(data))
+    with pytest.raises(ReadError, match="tolerance 'going'"):
+        load_template(path)
+
+
+# --------------------------------------------------------------------------- one stair per storey pair
+def test_a_stair_through_three_storeys_is_cut_into_two():
+    p, levels = _stacked()
+    parts = split_at_storeys(p, levels)
+    assert len(parts) == 2
+    lower, upper = parts
+    assert [f.risers for f in lower.flights] == [9, 9] and [f.risers for f in upper.flights] == [11, 11]
+    assert lower.bottom_elevation.value == 0.0 and lower.top_elevation.value == pytest.approx(levels[1])
+    assert upper.bottom_elevation.value == pytest.approx(levels[1]) and upper.top_elevation.value == pytest.approx(levels[2])
+    assert lower.stair_type == upper.stair_type == "HALF_TURN_STAIR"
+    assert [(l.flight_below, l.flight_above) for l in upper.landings] == [(0, 1)]
+    for part, g, h in ((lower, 0.277, 0.1789), (upper, 0.270, 0.1773)):
+        m = fit_template(part)
+        assert m.template == "HALF_TURN_STAIR_LEFT"
+        assert all(f.going == pytest.approx(g, abs=1e-6) and f.riser_height == pytest.approx(h, abs=1e-9)
+                   for f in m.flights)
+        assert m.flights[0].width == pytest.approx(1.29, abs=1e-6)
+    # no storey levels, or a half landing the classifier took for floor: not cut there
+    assert split_at_storeys(p) == (p,)
+    assert len(split_at_storeys(p, (0.0, 9 * 0.1789, levels[2]))) == 1
+
+
+def test_two_ifc_stairs_on_their_storeys(tmp_path):
+    ifcopenshell = pytest.importorskip("ifcopenshell")
+    from scan2ifc.ifc import write_ifc
+
+    p, levels = _stacked()
+    models = [fit_template(part) for part in split_at_storeys(p, levels)]
+    out = tmp_path / "stacked.ifc"
+    write_ifc(models, out)
+    f = ifcopenshell.open(str(out))
+    stairs = f.by_type("IfcStair")
+    assert len(stairs) == 2
+    on = sorted((st.ContainedInStructure[0].RelatingStructure.Elevation, st) for st in stairs)
+    assert [e for e, _ in on] == pytest.approx(levels[:2], abs=1e-6)
+    for (_, st), g in zip(on, (0.277, 0.270)):
+        flights = [o for r in st.IsDecomposedBy for o in r.RelatedObjects if o.is_a("IfcStairFlight")]
+        assert len(flights) == 2 and all(fl.TreadLength == pytest.approx(g, abs=1e-6) for fl in flights)
+
+
+def test_floor_levels_beside_the_stairwell():
+    from scan2ifc.constants import Label
+    from scan2ifc.types import PointCloud
+
+    p, levels = _stacked()
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-2.0, 0.0, (3000, 2)) + (-0.5, 1.0)  # floor slabs beside the stairwell, west of it
+    z = rng.choice(levels, 3000) + rng.normal(0, 0.002, 3000)
+    far = np.c_[rng.uniform(20, 30, (500, 2)), np.full(500, 1.5)]  # another room's floor at 1.5 m
+    xyz = np.vstack([np.c_[xy, z], far])
+    labels = np.full(len(xyz), int(Label.FLOOR), np.uint8)
+    got = floor_levels(PointCloud(xyz), labels, p)
+    assert got == pytest.approx(levels, abs=0.003)
+    assert floor_levels(PointCloud(xyz), None, p) == ()

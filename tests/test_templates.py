@@ -264,8 +264,12 @@ def test_fit_picks_two_quarter_turn_right_for_the_thesis_layout():
 
 def test_fit_forced_and_user_file(tmp_path):
     p, _ = _tum_f0_like()
-    forced = fit_template(p, "STRAIGHT_QUARTER_TURN_STAIR_RIGHT")
+    forced = fit_template(p, "STRAIGHT_QUARTER_TURN_STAIR_RIGHT", verify=False)
     assert forced.template == "STRAIGHT_QUARTER_TURN_STAIR_RIGHT"
+    # a forced design that contradicts the measurement is not written: the stair is, as measured
+    checked = fit_template(p, "STRAIGHT_QUARTER_TURN_STAIR_RIGHT")
+    assert checked.template == "AS_MEASURED"
+    assert any("STRAIGHT_QUARTER_TURN_STAIR_RIGHT" in w and "direction" in w for w in checked.warnings)
     best = fit_template(p)
     assert forced.residuals["riser_position_rms"] > 100 * best.residuals["riser_position_rms"] + 0.05
     data = json.loads((TEMPLATE_DIR / "two_quarter_turn_stair_right.json").read_text())
@@ -276,8 +280,10 @@ def test_fit_forced_and_user_file(tmp_path):
     assert mine.template == "MY_STAIR" and mine.flights == best.flights
     with pytest.raises(ParameterError, match="flights"):
         fit_template(p, "STRAIGHT_RUN_STAIR")
-    held = fit_template(p, fixed={"going": 0.31, "waist": 0.2})
+    held = fit_template(p, fixed={"going": 0.31, "waist": 0.2}, verify=False)
     assert held.flights[0].going == 0.31 and held.flights[0].waist == 0.2
+    # 15 treads at a held 0.31 put the next flight 7 cm off where it was measured
+    assert fit_template(p, fixed={"going": 0.31}).template == "AS_MEASURED"
     assert held.residuals["riser_position_rms"] > best.residuals["riser_position_rms"]
     with pytest.raises(ParameterError, match="fixed"):
         fit_template(p, fixed={"no_such": 1.0})

@@ -23,22 +23,220 @@ name says otherwise, go to :attr:`StairModel.residuals`. A parameter the
 observations do not determine (a half-space landing's depth when no landing
 outline was measured) keeps its initial value: the measured gap where there is
 one, else the template's default.
+
+A fit answers to the measurement (:func:`compare_with_measurement`): every
+value the design would write (risers and riser height, going, width, direction
+and start of each flight, level and extents of each landing, the storey levels)
+is compared with the measured one. Where the difference exceeds the measured
+uncertainty (``coverage`` sigma) plus the template's tolerance
+(:data:`~scan2ifc.stairs.templates.DEFAULT_TOLERANCES`, a file's
+``"tolerances"``), where a fitted parameter ends on one of its bounds, or where
+no observation determined it and the template's guess would be written, the
+design is rejected and the next candidate tried; when none agrees the stair is
+written as measured (:func:`model_from_measurement`, template
+``"AS_MEASURED"``) with a warning naming the value that could not be fitted.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import ParameterError, check_param
-from ..types import Flight, StairModel, StairParameters
-from .templates import StairTemplate, left_of, load_template, load_templates
+from ..types import Flight, FlightModel, LandingModel, StairModel, StairParameters
+from .templates import DEFAULT_TOLERANCES, StairTemplate, left_of, load_template, load_templates
 
 log = logging.getLogger(__name__)
+
+#: the template name of a stair written flight by flight as it was measured
+AS_MEASURED = "AS_MEASURED"
+
+#: coverage factor of the measured uncertainty when a fitted value is compared with it
+#: (the code checks' default k = 2, about 95 %)
+COVERAGE = 2.0
+
+
+# --------------------------------------------------------------------------- agreement
+@dataclass(frozen=True)
+class Disagreement:
+    """One fitted value next to the measured one.
+
+    quantity : ``risers``, ``riser_height``, ``going``, ``width``, ``direction`` (degrees),
+        ``flight_start``, ``landing_elevation``, ``landing_depth``, ``landing_width``,
+        ``bottom_elevation``, ``top_elevation``, ``flights``, or ``bound`` / ``unmeasured``
+        (a fitted parameter on its bound, or one no observation determined).
+    where : ``"flight 2"``, ``"landing 1"``, ``"stair"`` or the parameter's name.
+    fitted, measured : the values (``measured`` None when nothing was measured).
+    allowed : the largest difference that agrees: ``coverage`` x the measured
+        uncertainty plus the template's tolerance (0 for ``bound`` and ``unmeasured``).
+    unit : ``"m"``, ``"deg"`` or ``"1"``.
+    """
+
+    quantity: str
+    where: str
+    fitted: float
+    measured: float | None
+    allowed: float
+    unit: str = "m"
+
+    @property
+    def difference(self) -> float:
+        if self.measured is None:
+            return math.inf
+        return abs(float(self.fitted) - float(self.measured))
+
+    @property
+    def ratio(self) -> float:
+        """Difference over what is allowed: at most 1 agrees."""
+        if self.quantity in ("bound", "unmeasured"):
+            return math.inf
+        d = self.difference
+        if d <= 1e-12:
+            return 0.0
+        return d / self.allowed if self.allowed > 0 else math.inf
+
+    @property
+    def agrees(self) -> bool:
+        return self.ratio <= 1.0
+
+    def text(self) -> str:
+        def f(x):
+            if x is None:
+                return "not measured"
+            return {"m": f"{1000 * x:.1f} mm", "deg": f"{x:.1f} deg"}.get(self.unit, f"{x:g}")
+
+        if self.quantity == "bound":
+            seen = "" if self.measured is None else f" (measured {f(self.measured)})"
+            return f"{self.where} ends on its bound {f(self.fitted)}{seen}"
+        if self.quantity == "unmeasured":
+            return f"{self.where} was not measured: the template's {f(self.fitted)} would be written"
+        if self.quantity == "flight_start":
+            return f"{self.where} starts {f(self.difference)} from the measured start (+- {f(self.allowed)} allowed)"
+        if self.quantity == "direction":
+            return f"{self.where} runs {f(self.difference)} off the measured direction (+- {f(self.allowed)} allowed)"
+        return (f"{self.where} {self.quantity.replace('_', ' ')}: fitted {f(self.fitted)}, measured {f(self.measured)} "
+                f"(+- {f(self.allowed)} allowed)")
+
+
+@dataclass(frozen=True)
+class FitAgreement:
+    """Every fitted value of one stair against the measurement (see :class:`Disagreement`)."""
+
+    rows: tuple[Disagreement, ...] = ()
+
+    @property
+    def agrees(self) -> bool:
+        return all(r.agrees for r in self.rows)
+
+    @property
+    def failures(self) -> tuple[Disagreement, ...]:
+        return tuple(sorted((r for r in self.rows if not r.agrees), key=lambda r: -r.ratio))
+
+    @property
+    def worst(self) -> Disagreement | None:
+        """The row with the largest difference relative to what is allowed (None without rows)."""
+        return max(self.rows, key=lambda r: r.ratio, default=None)
+
+
+def _angle_deg(a, b) -> float:
+    a, b = _unit(a), _unit(b)
+    return abs(math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))))
+
+
+def _tolerances_of(model: StairModel, tolerances: Mapping[str, float] | None) -> dict[str, float]:
+    if tolerances is not None:
+        return {**DEFAULT_TOLERANCES, **dict(tolerances)}
+    try:
+        return dict(load_templates()[model.template].tolerances)
+    except Exception:  # a user's design, AS_MEASURED: the named defaults
+        return dict(DEFAULT_TOLERANCES)
+
+
+def compare_with_measurement(model: StairModel, params: StairParameters | None = None, *,
+                             tolerances: Mapping[str, float] | None = None,
+                             coverage: float = COVERAGE) -> FitAgreement:
+    """Every value ``model`` would write next to what ``params`` (default ``model.measured``) measured.
+
+    Each row allows ``coverage`` x the measured standard uncertainty plus the
+    tolerance of its quantity (``tolerances``, else the model's shipped
+    template's, else :data:`~scan2ifc.stairs.templates.DEFAULT_TOLERANCES`).
+    A model without a measurement gives no rows.
+    """
+    params = model.measured if params is None else params
+    if params is None:
+        return FitAgreement(())
+    tol = _tolerances_of(model, tolerances)
+    k = float(coverage)
+    rows: list[Disagreement] = []
+
+    def sig(m) -> float:
+        u = float(getattr(m, "uncertainty", 0.0) or 0.0)
+        return u if math.isfinite(u) else 0.0
+
+    if len(model.flights) != len(params.flights):
+        rows.append(Disagreement("flights", "stair", len(model.flights), len(params.flights), 0.0, "1"))
+        return FitAgreement(tuple(rows))
+    for i, (fm, f) in enumerate(zip(model.flights, params.flights)):
+        w = f"flight {i + 1}"
+        rows.append(Disagreement("risers", w, fm.risers, f.risers, tol["risers"], "1"))
+        rows.append(Disagreement("riser_height", w, fm.riser_height, float(f.riser_height.value),
+                                 k * sig(f.riser_height) + tol["riser_height"]))
+        if fm.treads > 0 and f.treads > 0:
+            rows.append(Disagreement("going", w, fm.going, float(f.going.value), k * sig(f.going) + tol["going"]))
+        rows.append(Disagreement("width", w, fm.width, float(f.width.value), k * sig(f.width) + tol["width"]))
+        rows.append(Disagreement("direction", w, _angle_deg(fm.direction, f.direction), 0.0,
+                                 tol["direction_deg"], "deg"))
+        rows.append(Disagreement("flight_start", w, float(np.linalg.norm(np.subtract(fm.start, f.start))), 0.0,
+                                 tol["flight_start"]))
+    # a model landing and the measured one below the same flight's top
+    by_below = {l.flight_below: l for l in params.landings if l.flight_below is not None}
+    for j, lm in enumerate(model.landings):
+        w = f"landing {j + 1}"
+        ml = by_below.get(lm.flight_below)
+        if ml is None and len(params.landings) == len(model.landings):
+            ml = params.landings[j]
+        if ml is not None:
+            rows.append(Disagreement("landing_elevation", w, lm.elevation, float(ml.elevation.value),
+                                     k * sig(ml.elevation) + tol["landing_elevation"]))
+            if len(ml.outline) >= 3 and lm.flight_below is not None and 0 <= lm.flight_below < len(model.flights):
+                d = _unit(model.flights[lm.flight_below].direction)
+                for q, axis in (("landing_depth", d), ("landing_width", left_of(d))):
+                    a = np.asarray(lm.outline, float) @ axis
+                    b = np.asarray(ml.outline, float) @ axis
+                    rows.append(Disagreement(q, w, float(a.max() - a.min()), float(b.max() - b.min()),
+                                             tol["landing_depth"]))
+        elif lm.flight_below is not None and 0 <= lm.flight_below < len(params.flights):
+            # no landing measured: it stands where the measured flight below ends
+            f = params.flights[lm.flight_below]
+            top = float(f.start[2]) + f.rise
+            rows.append(Disagreement("landing_elevation", w, lm.elevation, top,
+                                     k * sig(f.riser_height) * math.sqrt(max(f.risers, 1)) + tol["landing_elevation"]))
+    if params.top_elevation.value > params.bottom_elevation.value and len(model.storey_elevations) >= 2:
+        rows.append(Disagreement("bottom_elevation", "stair", model.storey_elevations[0],
+                                 float(params.bottom_elevation.value),
+                                 k * sig(params.bottom_elevation) + tol["storey_elevation"]))
+        rows.append(Disagreement("top_elevation", "stair", model.storey_elevations[-1],
+                                 float(params.top_elevation.value),
+                                 k * sig(params.top_elevation) + tol["storey_elevation"]))
+    return FitAgreement(tuple(rows))
+
+
+def _with_agreement(model: StairModel, agreement: FitAgreement, warnings: tuple[str, ...] = ()) -> StairModel:
+    """The model with its worst disagreement among the residuals (and warnings, if any)."""
+    res = dict(model.residuals)
+    worst = agreement.worst
+    finite = [r for r in agreement.rows if math.isfinite(r.ratio)]
+    res["agreement_worst_ratio"] = max((r.ratio for r in finite), default=0.0)
+    res["agreement_worst_difference"] = max((r.difference for r in finite if r.unit == "m"), default=0.0)
+    if worst is not None and not math.isfinite(worst.ratio):
+        res["agreement_worst_ratio"] = math.inf
+    return dataclasses.replace(model, residuals=res, warnings=tuple(model.warnings) + tuple(warnings))
 
 
 def _unit(d) -> np.ndarray:
@@ -95,8 +293,10 @@ def fit_template(
     fixed: Mapping[str, float] | None = None,
     max_nfev: int = 200,
     fallback: bool = True,
+    verify: bool = True,
+    coverage: float = COVERAGE,
 ) -> StairModel:
-    """The parametric stair design that best explains ``params``.
+    """The parametric stair design that best explains ``params``, if one agrees with it.
 
     Parameters
     ----------
@@ -104,15 +304,21 @@ def fit_template(
     template : force a design: a shipped name (``"HALF_TURN_STAIR_LEFT"``), a
         ``.json`` design file, or a :class:`StairTemplate`. ``None`` picks the
         design whose layout matches the measurement (if none matches exactly,
-        every design with the same flights is fitted and the best one kept).
+        every design with the same flights is fitted, best first).
     templates : folder of designs to choose from ("" = the shipped ones).
     fixed : parameter values to hold instead of fitting (e.g. ``{"going": 0.3}``),
         also used for the non-fitted ones (nosing, waist, landing_thickness).
     max_nfev : most residual evaluations of the least-squares solver.
-    fallback : when no design has the measured flights (and none is forced),
-        return the measurement itself as a model (:func:`model_from_measurement`,
-        template ``"MEASURED"``) instead of raising: a surveyor still gets the
-        stair in the IFC, built flight by flight as measured.
+    fallback : when no design has the measured flights, or none agrees with the
+        measurement, return the measurement itself as a model
+        (:func:`model_from_measurement`, template ``"AS_MEASURED"``, with a warning)
+        instead of raising: a surveyor still gets the stair in the IFC, built
+        flight by flight as measured.
+    verify : compare every fitted value with the measurement
+        (:func:`compare_with_measurement`) and reject a design that contradicts it,
+        ends a parameter on its bound or writes a guess for a parameter no
+        observation determined. ``False`` returns the least-squares design as it is.
+    coverage : coverage factor of the measured uncertainty in that comparison.
 
     Returns
     -------
@@ -121,49 +327,92 @@ def fit_template(
     fitted ones), ``riser_height_rms``, ``going_rms``, ``width_rms``,
     ``flight_start_max`` (3D), ``direction_max_deg``, ``landing_elevation_max``,
     ``landing_extent_max``, ``rise_misfit`` (measured storey height minus the
-    risers' sum, zero by the equal-risers constraint), ``cost``, ``nfev``.
+    risers' sum, zero by the equal-risers constraint), ``cost``, ``nfev``, and
+    ``agreement_worst_ratio`` (the largest fitted-minus-measured difference over
+    what is allowed: at most 1) and ``agreement_worst_difference`` (metres);
+    ``warnings`` says what could not be fitted.
     """
     func = "fit_template"
     check_param(isinstance(params, StairParameters), "params", func, "a StairParameters", type(params).__name__)
     check_param(len(params.flights) > 0, "params", func, "a stair with at least one flight", params.name)
     check_param(max_nfev >= 1, "max_nfev", func, "an int in [1, inf)", max_nfev)
+    check_param(isinstance(coverage, (int, float)) and coverage >= 0, "coverage", func, "a float in [0, inf)", coverage)
     fixed = dict(fixed or {})
+    who = params.name or "stair"
     if template is not None:
         tpl = load_template(template)
         _check_compatible(tpl, params)
-        return _fit(params, tpl, fixed, max_nfev)
-    pool = load_templates(templates or None)
-    cands = candidate_templates(params, pool)
-    if not cands and fallback:
-        log.warning("%s: no template has %d flights with winders %s; writing the stair as measured",
-                    params.name or "stair", len(params.flights), [f.winder for f in params.flights])
-        return model_from_measurement(params)
-    if not cands:
+        cands, exact = [tpl], True
+    else:
+        pool = load_templates(templates or None)
+        cands = candidate_templates(params, pool)
+        if not cands:
+            reason = (f"no template has {len(params.flights)} flights with winders "
+                      f"{[bool(f.winder) for f in params.flights]}")
+            if not fallback:
+                raise ParameterError(
+                    f"The 'params' parameter of fit_template must describe a stair some template has: no design has "
+                    f"{len(params.flights)} flights with winders {[f.winder for f in params.flights]}. "
+                    f"Got {params.name or 'a stair'} instead; pass template= with your own design file."
+                )
+            log.warning("%s: %s; writing the stair as measured", who, reason)
+            return model_from_measurement(params, warning=f"{reason}: written as measured")
+        turns = measured_turns(params)
+        exact = cands[0].flight_turns == turns
+        if exact:
+            log.info("%s: template %s matches the measured layout", who, cands[0].name)
+        else:
+            log.warning("%s: no template has the measured turns %s; fitting %d candidates", who, turns, len(cands))
+    if not verify:
+        fits = [_fit(params, t, fixed, max_nfev)[0] for t in (cands[:1] if exact else cands)]
+        return min(fits, key=lambda m: m.residuals["cost"])
+    rejected: list[str] = []
+    tried = _ordered_fits(params, cands, fixed, max_nfev, exact)
+    for tpl, model, notes in tried:
+        agreement = FitAgreement(compare_with_measurement(model, params, tolerances=tpl.tolerances,
+                                                          coverage=coverage).rows + notes)
+        if agreement.agrees:
+            if rejected:
+                log.warning("%s: template %s agrees with the measurement after %s were rejected",
+                            who, tpl.name, ", ".join(r.split(":")[0] for r in rejected))
+            return _with_agreement(model, agreement, tuple(f"rejected {r}" for r in rejected))
+        bad = agreement.failures[0]
+        rejected.append(f"{tpl.name}: {bad.text()}")
+        log.info("%s: template %s rejected: %s", who, tpl.name, bad.text())
+    reason = "no template agrees with the measurement (" + "; ".join(rejected) + ")"
+    if not fallback:
         raise ParameterError(
-            f"The 'params' parameter of fit_template must describe a stair some template has: no design has "
-            f"{len(params.flights)} flights with winders {[f.winder for f in params.flights]}. "
-            f"Got {params.name or 'a stair'} instead; pass template= with your own design file."
+            f"The 'params' parameter of fit_template must describe a stair a template agrees with: {reason}. "
+            f"Got {who} instead; pass fallback=True to write it as measured."
         )
-    turns = measured_turns(params)
-    if cands[0].flight_turns == turns:
-        log.info("%s: template %s matches the measured layout", params.name or "stair", cands[0].name)
-        return _fit(params, cands[0], fixed, max_nfev)
-    log.warning("%s: no template has the measured turns %s; fitting %d candidates",
-                params.name or "stair", turns, len(cands))
-    fits = [_fit(params, t, fixed, max_nfev) for t in cands]
-    return min(fits, key=lambda m: m.residuals["cost"])
+    log.warning("%s: %s; writing the stair as measured", who, reason)
+    return model_from_measurement(params, warning=f"{reason}: written as measured")
 
 
-def model_from_measurement(params: StairParameters) -> StairModel:
+def _ordered_fits(params, cands, fixed, max_nfev, exact):
+    """(template, model, notes) of the candidates in the order they are tried.
+
+    Exact layout matches come first, in :func:`candidate_templates`' order, each
+    fitted only when the one before it was rejected; the others follow by cost.
+    """
+    exact_c = [t for t in cands if t.flight_turns == cands[0].flight_turns] if exact else []
+    for t in exact_c:
+        model, notes = _fit(params, t, fixed, max_nfev)
+        yield t, model, notes
+    rest = [t for t in cands if t not in exact_c]
+    fits = [(t, *_fit(params, t, fixed, max_nfev)) for t in rest]
+    yield from sorted(fits, key=lambda x: x[1].residuals["cost"])
+
+
+def model_from_measurement(params: StairParameters, *, warning: str = "") -> StairModel:
     """A :class:`StairModel` made of the measured flights and landings as they are.
 
     No design constrains it: each flight keeps its own measured riser height,
     going, width, start and direction, each landing its measured outline and
     elevation. Used for layouts no template describes (say six short flights
-    round an open well); ``template`` is ``"MEASURED"``.
+    round an open well) and for stairs no template agrees with; ``template`` is
+    ``"AS_MEASURED"`` and ``warning`` (why) goes to :attr:`StairModel.warnings`.
     """
-    from ..types import FlightModel, LandingModel
-
     flights = tuple(
         FlightModel(risers=f.risers, treads=f.treads, riser_height=float(f.riser_height.value),
                     going=float(f.going.value), width=float(f.width.value), start=tuple(map(float, f.start)),
@@ -176,19 +425,23 @@ def model_from_measurement(params: StairParameters) -> StairModel:
                      flight_above=l.flight_above)
         for l in params.landings if len(l.outline) >= 3
     )
-    levels = sorted({round(float(params.bottom_elevation.value), 6), round(float(params.top_elevation.value), 6)})
-    return StairModel(
-        template="MEASURED",
+    bottom, top = float(params.bottom_elevation.value), float(params.top_elevation.value)
+    if not top > bottom:  # storey levels not measured: where the flights start and end
+        bottom = float(params.flights[0].start[2])
+        top = bottom + sum(f.rise for f in params.flights)
+    model = StairModel(
+        template=AS_MEASURED,
         stair_type=params.stair_type,
         turn=params.turn,
         flights=flights,
         landings=landings,
-        storey_elevations=tuple(levels),
+        storey_elevations=(bottom, top) if top > bottom else (bottom, bottom + 1e-3),
         handrail_height=None if params.handrail_height is None else float(params.handrail_height.value),
         residuals={},
         measured=params,
         name=params.name,
     )
+    return _with_agreement(model, compare_with_measurement(model, params), (warning,) if warning else ())
 
 
 def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
@@ -325,6 +578,7 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
     res = _residuals(params, model, obs_pts, widths, h, top - z0, top, z0)
     res["cost"] = float(sol.cost)
     res["nfev"] = float(sol.nfev)
+    notes = _bound_and_guess_notes(tpl, free, sol, init, values, model, params)
     return StairModel(
         template=model.template,
         stair_type=model.stair_type,
@@ -336,7 +590,44 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
         residuals=res,
         measured=params,
         name=params.name,
-    )
+    ), notes
+
+
+def _ineffective(tpl: StairTemplate, name: str, value: float, width: float) -> bool:
+    """A quarter landing's length below the width changes nothing (the landing is ``max(length, width)`` deep)."""
+    if not name.startswith("landing_length_"):
+        return False
+    j = int(name.rsplit("_", 1)[1])
+    turns = [p.turn for p in tpl.layout if p.kind == "landing"]
+    return 0 < j <= len(turns) and abs(turns[j - 1]) == 90 and value <= width + 1e-9
+
+
+def _bound_and_guess_notes(tpl, free, sol, init, values, model, params) -> tuple[Disagreement, ...]:
+    """Failed-fit rows: a fitted parameter on its bound, or one no observation determined.
+
+    A bound of 0 is a physical limit (a stair without a well has well 0), not a
+    design's: a value there is an answer. The template's default kept for a
+    parameter whose column of the Jacobian is zero was never measured.
+    """
+    notes = []
+    width = model.flights[0].width
+    jac = np.asarray(sol.jac, float) if getattr(sol, "jac", None) is not None else None
+    scale = float(np.abs(jac).max()) if jac is not None and jac.size else 0.0
+    for i, n in enumerate(free):
+        v = float(sol.x[3 + i])
+        if _ineffective(tpl, n, v, width):
+            continue
+        tp = tpl.parameters[n]
+        lo, hi = tp.min, tp.max
+        span = (hi - lo) if lo is not None and hi is not None else 1.0
+        eps = max(1e-6, 1e-3 * span)
+        meas = init.get(n)
+        if (lo is not None and lo != 0.0 and v - lo <= eps) or (hi is not None and hi - v <= eps):
+            notes.append(Disagreement("bound", n, v, meas, 0.0))
+            continue
+        if jac is not None and scale > 0 and float(np.abs(jac[:, 3 + i]).max()) <= 1e-9 * scale and n not in init:
+            notes.append(Disagreement("unmeasured", n, v, None, 0.0))
+    return tuple(notes)
 
 
 def _rms(a) -> float:
@@ -384,4 +675,5 @@ def _residuals(params, model, obs_pts, widths, h, storey_height, top, z0) -> dic
     }
 
 
-__all__ = ["fit_template", "candidate_templates", "measured_turns"]
+__all__ = ["fit_template", "candidate_templates", "measured_turns", "compare_with_measurement", "model_from_measurement",
+           "FitAgreement", "Disagreement", "AS_MEASURED"]

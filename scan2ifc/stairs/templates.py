@@ -45,7 +45,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -71,6 +71,25 @@ IFC_STAIR_TYPES = (
 )
 
 _PART_KINDS = ("flight", "landing", "winder")
+
+#: How far a fitted design value may lie from the measured one, beyond the measurement's own
+#: coverage interval, before :func:`scan2ifc.stairs.fit.fit_template` rejects the design (metres
+#: unless named). A template file's ``"tolerances"`` overrides any of them. Riser: DIN 18065's
+#: +-5 mm construction tolerance; going: one design going for flights whose measured goings differ
+#: by a few millimetres; width: widths measured between side edges (stringers, balusters) scatter
+#: by centimetres; landing depth: a landing is seen in part; levels: as the model check
+#: ``flights_meet_landings`` (2 cm).
+DEFAULT_TOLERANCES: dict[str, float] = {
+    "risers": 0.0,
+    "riser_height": 0.005,
+    "going": 0.010,
+    "width": 0.05,
+    "landing_depth": 0.10,
+    "landing_elevation": 0.02,
+    "storey_elevation": 0.02,
+    "direction_deg": 2.0,
+    "flight_start": 0.05,
+}
 
 
 # --------------------------------------------------------------------------- data
@@ -122,6 +141,7 @@ class StairTemplate:
     object_type: str = ""
     description: str = ""
     source: str = ""
+    tolerances: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_TOLERANCES))
 
     # -- structure
     @property
@@ -205,6 +225,17 @@ def _parse(data: Mapping[str, Any], source: str) -> StairTemplate:
             raise bad("a landing or winder must be followed by a straight flight")
         if a.kind == "flight" and b.kind == "flight":
             raise bad("two straight flights need a landing or a winder between them")
+    tolerances = dict(DEFAULT_TOLERANCES)
+    for tname, value in dict(data.get("tolerances", {})).items():
+        if tname not in DEFAULT_TOLERANCES:
+            raise bad(f"tolerance {tname!r} is not one of {sorted(DEFAULT_TOLERANCES)}")
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            value = math.nan
+        if not (math.isfinite(value) and value >= 0):
+            raise bad(f"tolerance {tname!r} must be a number >= 0, got {data['tolerances'][tname]!r}")
+        tolerances[tname] = value
     params: dict[str, TemplateParameter] = {}
     for pname, spec in params_raw.items():
         try:
@@ -232,6 +263,7 @@ def _parse(data: Mapping[str, Any], source: str) -> StairTemplate:
         object_type=str(data.get("object_type", "")),
         description=str(data.get("description", "")),
         source=source,
+        tolerances=tolerances,
     )
     missing = sorted(set(required_parameters(tpl)) - set(params))
     if missing:

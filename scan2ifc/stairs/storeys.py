@@ -1,0 +1,174 @@
+"""One stair per storey pair: a measured stair climbing through several storeys is cut at each storey level.
+
+A stairwell's stairs, one above the other, are one chain of treads and
+landings to the extraction; a BIM model has one ``IfcStair`` per storey pair,
+each on its own ``IfcBuildingStorey``. The storey levels come from the floors
+beside the stairwell (:func:`floor_levels`: the Floor-labelled points around
+the stair's plan footprint, clustered by elevation); a measured landing flush
+with one of them (within ``tolerance``) is that storey's floor, and the stair is
+cut there (:func:`split_at_storeys`). The landing itself belongs to neither
+part: it is the storey's floor, the top of the part below and the bottom of the
+part above. A cut must leave each part at least ``min_storey_height`` high, so
+that a half landing a classifier took for floor does not cut a storey in two.
+
+Each part is a :class:`~scan2ifc.types.StairParameters` of its own (its flights,
+its landings re-indexed, its storey levels, its stair type and turn) before the
+template fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..constants import Label
+from ..errors import check_param
+from ..types import Measured, PointCloud, StairParameters
+from .extract import classify_stair
+
+log = logging.getLogger(__name__)
+
+
+def _footprint(params: StairParameters, step: float) -> np.ndarray:
+    """(m, 2) plan points covering the stair's flights and landings, ``step`` apart."""
+    pts = []
+    for f in params.flights:
+        d = np.asarray(f.direction, float)[:2]
+        d = d / (np.linalg.norm(d) or 1.0)
+        n = np.array([-d[1], d[0]])
+        run = max(float(np.linalg.norm(np.subtract(f.end[:2], f.start[:2]))), f.run)
+        w = float(f.width.value)
+        s = np.linspace(0.0, run, max(int(run / step) + 2, 2))
+        t = np.linspace(-w / 2, w / 2, max(int(w / step) + 2, 2))
+        S, T = np.meshgrid(s, t)
+        pts.append(np.asarray(f.start[:2], float) + S.reshape(-1, 1) * d + T.reshape(-1, 1) * n)
+    for l in params.landings:
+        if len(l.outline) >= 3:
+            o = np.asarray(l.outline, float)
+            lo, hi = o.min(axis=0), o.max(axis=0)
+            X, Y = np.meshgrid(np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step))
+            pts.append(np.c_[X.ravel(), Y.ravel()])
+    return np.vstack(pts) if pts else np.zeros((0, 2))
+
+
+def floor_levels(cloud: PointCloud, labels: np.ndarray | None, params: StairParameters, *,
+                 buffer: float = 1.0, gap: float = 0.05, min_points: int = 50) -> tuple[float, ...]:
+    """Elevations of the floors beside the stairwell, bottom to top.
+
+    Floor-labelled points within ``buffer`` (metres, in plan) of the stair's
+    footprint, split into levels where their sorted elevations jump by more
+    than ``gap``; a level needs ``min_points`` points; its elevation is the
+    median. Without labels there is no floor to read: ``()``.
+    """
+    check_param(buffer > 0, "buffer", "floor_levels", "a float in (0, inf)", buffer)
+    if labels is None or not len(cloud) or not params.flights:
+        return ()
+    floor = np.flatnonzero(np.asarray(labels) == int(Label.FLOOR))
+    if not len(floor):
+        return ()
+    foot = _footprint(params, min(0.25, buffer / 2))
+    xyz = cloud.xyz[floor]
+    d, _ = cKDTree(foot).query(xyz[:, :2], k=1, distance_upper_bound=buffer)
+    z = np.sort(xyz[np.isfinite(d), 2])
+    if not len(z):
+        return ()
+    cuts = np.flatnonzero(np.diff(z) > gap) + 1
+    levels = [float(np.median(c)) for c in np.split(z, cuts) if len(c) >= min_points]
+    return tuple(levels)
+
+
+def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (), *,
+                     tolerance: float = 0.05, min_storey_height: float = 2.0) -> tuple[StairParameters, ...]:
+    """The stair cut at every landing flush with a storey level: one part per storey pair.
+
+    Parameters
+    ----------
+    params : the measured stair.
+    storey_levels : elevations of the floors beside the stairwell (:func:`floor_levels`),
+        metres; none: the stair is returned whole.
+    tolerance : a landing within this of a storey level is that storey's floor (metres).
+    min_storey_height : each part rises at least this much (metres); a cut that would
+        leave less is not made.
+
+    Returns
+    -------
+    tuple of StairParameters, bottom to top (``(params,)`` when nothing is cut).
+    """
+    func = "split_at_storeys"
+    check_param(isinstance(params, StairParameters), "params", func, "a StairParameters", type(params).__name__)
+    check_param(tolerance >= 0, "tolerance", func, "a float in [0, inf)", tolerance)
+    check_param(min_storey_height >= 0, "min_storey_height", func, "a float in [0, inf)", min_storey_height)
+    levels = sorted(float(z) for z in storey_levels)
+    if not levels or len(params.flights) < 2:
+        return (params,)
+    bottom, top = _ends(params)
+    # landings flush with a storey level, bottom to top
+    flush = []
+    for l in params.landings:
+        fb, fa = l.flight_below, l.flight_above
+        if fb is None or fa is None or fa != fb + 1 or not 0 <= fb < len(params.flights) - 1:
+            continue
+        z = float(l.elevation.value)
+        if any(abs(z - s) <= tolerance for s in levels):
+            flush.append((z, l))
+    flush.sort(key=lambda x: x[0])
+    cuts = []
+    below = bottom
+    for z, l in flush:
+        # each part at least a storey high: the one below this cut, and the rest above it
+        if z - below >= min_storey_height and top - z >= min_storey_height:
+            cuts.append(l)
+            below = z
+    if not cuts:
+        return (params,)
+    parts = []
+    first = 0
+    lower = params.bottom_elevation
+    for k, l in enumerate(cuts + [None]):
+        last = l.flight_below if l is not None else len(params.flights) - 1
+        upper = l.elevation if l is not None else params.top_elevation
+        parts.append(_part(params, first, last, lower, upper, k, len(cuts) + 1))
+        if l is not None:
+            first, lower = l.flight_above, l.elevation
+    log.info("%s: cut at %d storey level(s) into %d stairs (%s m)", params.name or "stair", len(cuts), len(parts),
+             ", ".join(f"{float(l.elevation.value):.3f}" for l in cuts))
+    return tuple(parts)
+
+
+def _ends(params: StairParameters) -> tuple[float, float]:
+    b, t = float(params.bottom_elevation.value), float(params.top_elevation.value)
+    if t > b:
+        return b, t
+    z0 = float(params.flights[0].start[2])
+    return z0, z0 + sum(f.rise for f in params.flights)
+
+
+def _part(params: StairParameters, first: int, last: int, lower: Measured, upper: Measured,
+          k: int, n: int) -> StairParameters:
+    flights = params.flights[first:last + 1]
+    landings = tuple(
+        dataclasses.replace(l, flight_below=l.flight_below - first, flight_above=l.flight_above - first)
+        for l in params.landings
+        if l.flight_below is not None and l.flight_above is not None
+        and first <= l.flight_below and l.flight_above <= last
+    )
+    stair_type, turn = classify_stair(flights, landings)
+    total = max(params.risers, 1)
+    return dataclasses.replace(
+        params,
+        flights=flights,
+        landings=landings,
+        bottom_elevation=lower,
+        top_elevation=upper,
+        stair_type=stair_type,
+        turn=turn,
+        point_count=int(round(params.point_count * sum(f.risers for f in flights) / total)),
+        name=f"{params.name} ({k + 1}/{n})" if params.name else "",
+    )
+
+
+__all__ = ["floor_levels", "split_at_storeys"]
