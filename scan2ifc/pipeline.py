@@ -1,6 +1,13 @@
 """The whole pipeline, scan to IFC, in one call.
 
-    read -> (units, level) -> classify (features + model) -> extract -> fit -> checks -> IFC (+ exports)
+    read -> (units, level) -> classify (features + model) -> extract -> storeys -> fit -> checks -> IFC (+ exports)
+
+A stair climbing through several storeys is cut at each storey level into one
+stair per storey pair before the fit (:mod:`scan2ifc.stairs.storeys`). The code
+checks judge the measured stair with its uncertainty; the model checks
+(``model.*``) judge the fitted design, and one that fails is a fit warning
+(:attr:`PipelineResult.fit_checks`, :attr:`StairModel.warnings`), never a
+stair-code failure.
 
 Every stage's settings come from one configuration whose sections are exactly
 the keyword arguments of the stage functions (like PDAL's stage options): the
@@ -26,7 +33,7 @@ import os
 import resource
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -43,6 +50,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "level": ("scan2ifc.stairs", "level_cloud"),
     "classify": ("scan2ifc.classify", "classify_cloud"),
     "extract": ("scan2ifc.stairs", "extract_stairs"),
+    "storeys": ("scan2ifc.stairs.storeys", "split_at_storeys"),
     "fit": ("scan2ifc.stairs.fit", "fit_template"),
     "check": ("scan2ifc.rules", "check_rules"),
     "ifc": ("scan2ifc.ifc", "write_ifc"),
@@ -75,6 +83,7 @@ _RESERVED = {
     "level": {"cloud", "labels"},
     "classify": {"cloud", "model"},
     "extract": {"cloud", "labels"},
+    "storeys": {"params", "storey_levels"},
     "fit": {"params", "template"},
     "check": {"stair"},
     "ifc": {"models", "path", "checks", "guid_seed"},
@@ -218,6 +227,8 @@ class PipelineResult:
     peak_memory_mb: float
     outputs: Mapping[str, str] = field(default_factory=dict)
     rotation: Any = None
+    #: per stair, the model checks (``model.*``) of the fitted design: a failure says the fit is wrong
+    fit_checks: tuple[tuple[Any, ...], ...] = ()
 
 
 def _peak_rss_mb() -> float:
@@ -240,6 +251,42 @@ def _check_kwargs(cfg, codes):
     if codes:
         kw["codes"] = tuple(codes)
     return kw
+
+
+def _split_storeys(stairs, cloud, labels, cfg) -> tuple[StairParameters, ...]:
+    """Every stair cut at the storey levels of the floors beside its stairwell (labels needed)."""
+    from .stairs.storeys import floor_levels
+
+    split = _stage("storeys")
+    out = []
+    for p in stairs:
+        levels = floor_levels(cloud, labels, p) if labels is not None else ()
+        out.extend(split(p, levels, **cfg["storeys"]))
+    return tuple(out)
+
+
+def _check_stairs(stairs, models, cfg, codes):
+    """Code checks of each measured stair, model checks of each fitted design, and the models
+    with a warning for every failed model check (the fit is wrong there, not the stair)."""
+    check = _stage("check")
+    kw = _check_kwargs(cfg, codes)
+    names = kw.pop("codes", ())
+    names = [names] if isinstance(names, str) else list(names)
+    # "model" among the codes asks for the model checks, which judge the design, not the stair
+    want_model = kw.pop("constraints", True) or any(getattr(c, "id", c) == "model" for c in names)
+    code_sets = [c for c in names if getattr(c, "id", c) != "model"]
+    checks, fit_checks, out = [], [], []
+    for p, m in zip(stairs, models):
+        checks.append(tuple(check(p, code_sets, constraints=False, **kw)) if code_sets else ())
+        fc = tuple(check(m, ["model"], constraints=False, **kw)) if want_model else ()
+        fit_checks.append(fc)
+        failed = [r for r in fc if r.status == "fail"]
+        if failed:
+            notes = tuple(f"model check {r.rule_id} failed: {r.message}" for r in failed)
+            log.warning("%s: the fitted design fails %s", m.name or m.template, "; ".join(notes))
+            m = replace(m, warnings=tuple(m.warnings) + notes)
+        out.append(m)
+    return tuple(checks), tuple(fit_checks), tuple(out)
 
 
 def run_pipeline(
@@ -317,14 +364,15 @@ def run_pipeline(
     point_count = tiled.point_count if tiled is not None else len(cloud)
     if not stairs:
         raise NoStairFound(f"{source}: no staircase found in {point_count:,} points")
+    with timed("storeys", timings):
+        stairs = _split_storeys(stairs, cloud, labels, cfg)
 
     fit = _stage("fit")
     with timed("fit", timings):
         models = tuple(fit(p, template, **cfg["fit"]) for p in stairs)
 
-    check = _stage("check")
     with timed("check", timings):
-        checks = tuple(tuple(check(m, **_check_kwargs(cfg, codes))) for m in models)
+        checks, fit_checks, models = _check_stairs(stairs, models, cfg, codes)
     _warn_implausible(stairs, source)
 
     outputs: dict[str, str] = {}
@@ -336,7 +384,7 @@ def run_pipeline(
             _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"])
             outputs["ifc"] = str(output)
         if json_path is not None:
-            _write_json(json_path, stairs, models, checks, source)
+            _write_json(json_path, stairs, models, checks, source, fit_checks)
             outputs["json"] = str(json_path)
         if dyn is not None and xlsx is None:
             xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
@@ -360,6 +408,7 @@ def run_pipeline(
         peak_memory_mb=_peak_rss_mb(),
         outputs=outputs,
         rotation=rotation,
+        fit_checks=fit_checks,
     )
     if report is not None:
         from .report import render_report
@@ -453,38 +502,93 @@ def _warn_implausible(stairs, source):
                 return
 
 
-def _write_json(path, stairs, models, checks, source):
+def _agreement_dict(model) -> dict:
+    """The worst fitted-versus-measured row of a model, as plain data."""
+    from .stairs.fit import compare_with_measurement
+
+    worst = compare_with_measurement(model).worst
+    if worst is None:
+        return {"worst": None}
+    return {"worst": {"quantity": worst.quantity, "where": worst.where, "fitted": _finite(worst.fitted),
+                      "measured": _finite(worst.measured), "difference": _finite(worst.difference),
+                      "allowed": worst.allowed, "ratio": _finite(worst.ratio), "unit": worst.unit,
+                      "text": worst.text()}}
+
+
+def _finite(x):
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
+def _write_json(path, stairs, models, checks, source, fit_checks=()):
     import json
 
     from .atomic import write_text
     from .rules import results_to_json
     from .types import SCHEMA_VERSION, to_dict
 
+    def rows(c):
+        out = results_to_json(c)
+        return json.loads(out) if isinstance(out, str) else out
+
     doc = {
         "schema_version": SCHEMA_VERSION,
         "source": source,
         "stairs": [to_dict(s) for s in stairs],
         "models": [to_dict(m) for m in models],
-        "checks": [json.loads(results_to_json(c)) if isinstance(results_to_json(c), str) else results_to_json(c) for c in checks],
+        # code checks of the measured stairs; the model checks of the fitted designs apart
+        "checks": [rows(c) for c in checks],
+        "fit_checks": [rows(c) for c in fit_checks],
+        "agreement": [_agreement_dict(m) for m in models],
     }
     write_text(path, json.dumps(doc, indent=2))
 
 
+def _value(fitted: float, measured: float, scale: float = 1000.0, digits: int = 1) -> str:
+    """The written value, and the measured one beside it where they differ at the shown precision."""
+    a, b = f"{scale * fitted:.{digits}f}", f"{scale * measured:.{digits}f}"
+    return f"{a} mm" if a == b else f"{a} mm (measured {b})"
+
+
+def _status_counts(checks) -> str:
+    counts: dict[str, int] = {}
+    for r in checks:
+        status = getattr(r, "status", None) or r.get("status")
+        counts[status] = counts.get(status, 0) + 1
+    return ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) or "none"
+
+
 def summary_lines(result: PipelineResult) -> list[str]:
-    """The closing summary, one staircase a block, in the field's words."""
+    """The closing summary, one staircase a block, in the field's words.
+
+    The numbers are the ones written (the IFC, the sheet, the JSON models); the
+    measured value stands beside one wherever the two differ at the shown precision.
+    """
+    from .stairs.fit import compare_with_measurement
+
     lines = [f"{result.source}: {result.point_count:,} points, {len(result.stairs)} staircase(s)"]
-    for i, (m, p, checks) in enumerate(zip(result.models, result.stairs, result.checks), 1):
-        lines.append(f"  stair {i}: {m.stair_type} ({m.turn}), template {m.template}, {len(m.flights)} flight(s), {len(m.landings)} landing(s)")
-        for j, f in enumerate(p.flights):
+    fit_checks = result.fit_checks or ((),) * len(result.models)
+    for i, (m, p, checks, fc) in enumerate(zip(result.models, result.stairs, result.checks, fit_checks), 1):
+        lines.append(f"  stair {i}: {m.stair_type} ({m.turn}), template {m.template}, {len(m.flights)} flight(s), "
+                     f"{len(m.landings)} landing(s), storeys {m.storey_elevations[0]:+.3f} to {m.storey_elevations[-1]:+.3f} m")
+        measured = p.flights if len(p.flights) == len(m.flights) else [None] * len(m.flights)
+        for j, (fm, f) in enumerate(zip(m.flights, measured)):
+            if f is None:
+                lines.append(f"    flight {chr(97 + j)}: {fm.risers} risers x {1000 * fm.riser_height:.1f} mm, "
+                             f"going {1000 * fm.going:.1f} mm, width {1000 * fm.width:.0f} mm")
+                continue
+            risers = f"{fm.risers} risers" + ("" if fm.risers == f.risers else f" (measured {f.risers})")
             lines.append(
-                f"    flight {chr(97 + j)}: {f.risers} risers x {1000 * f.riser_height.value:.1f} mm, "
-                f"going {1000 * f.going.value:.1f} mm, width {1000 * f.width.value:.0f} mm"
+                f"    flight {chr(97 + j)}: {risers} x {_value(fm.riser_height, f.riser_height.value)}, "
+                f"going {_value(fm.going, f.going.value)}, width {_value(fm.width, f.width.value, digits=0)}"
             )
-        counts: dict[str, int] = {}
-        for r in checks:
-            status = getattr(r, "status", None) or r.get("status")
-            counts[status] = counts.get(status, 0) + 1
-        lines.append("    checks: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+        worst = compare_with_measurement(m).worst
+        if worst is not None:
+            lines.append(f"    fit: worst disagreement {worst.text()}")
+        for w in m.warnings:
+            lines.append(f"    warning: {w}")
+        lines.append("    checks (measured stair): " + _status_counts(checks))
+        if fc:
+            lines.append("    model checks (fitted design): " + _status_counts(fc))
     t = ", ".join(f"{k} {v:.1f}s" for k, v in result.timings.items())
     lines.append(f"  time: {t}; peak memory {result.peak_memory_mb:.0f} MB")
     return lines

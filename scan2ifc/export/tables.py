@@ -268,6 +268,44 @@ def uncertainty_rows(stair: StairParameters | None, model: StairModel | None = N
     return rows
 
 
+# --------------------------------------------------------------------------- fitted vs measured
+@dataclass(frozen=True)
+class AgreementRow:
+    """A value the model writes next to the measured one (see :func:`scan2ifc.stairs.fit.compare_with_measurement`)."""
+
+    item: str  # "flight a", "landing 1", "stair", or a template parameter
+    quantity: str
+    fitted: float
+    measured: float  # nan when nothing was measured
+    difference: float
+    allowed: float  # measured uncertainty x coverage + the template's tolerance
+    agrees: bool
+    unit: str = "m"
+
+
+def agreement_rows(model: StairModel, *, differing_only: bool = True) -> list[AgreementRow]:
+    """The model's values beside the measured ones; by default only where the two differ
+    (by more than 0.05 mm, 0.05 degrees or any count)."""
+    from ..stairs.fit import compare_with_measurement
+
+    rows = []
+    for r in compare_with_measurement(model).rows:
+        shown = {"m": 5e-5, "deg": 0.05}.get(r.unit, 0.5)
+        # (direction and flight start are rows of the offset itself: fitted = the offset, measured = 0)
+        fitted, measured = float(r.fitted), (math.nan if r.measured is None else float(r.measured))
+        if differing_only and r.agrees and math.isfinite(r.difference) and r.difference < shown:
+            continue
+        item = r.where
+        if item.startswith("flight "):
+            try:
+                item = f"flight {flight_label(int(item.split()[1]) - 1)}"
+            except ValueError:
+                pass
+        rows.append(AgreementRow(item, r.quantity.replace("_", " "), fitted, measured, float(r.difference),
+                                 float(r.allowed), bool(r.agrees), r.unit))
+    return rows
+
+
 # --------------------------------------------------------------------------- checks
 CHECK_FIELDS = ("rule_id", "status", "actual", "uncertainty", "limit", "unit", "message", "flight", "clause")
 

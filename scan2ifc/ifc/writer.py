@@ -536,6 +536,7 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
         "BottomElevation": _f(bottom), "TopElevation": _f(top),
         "HandrailHeight": None if m.handrail_height is None else _f(m.handrail_height),
         "SchemaVersion": m.schema_version,
+        "FitWarnings": "; ".join(m.warnings) or None,
     })
     if m.measured is not None:
         p = m.measured

@@ -96,6 +96,20 @@ def _parameter_table(stair: StairParameters | None, model: StairModel | None) ->
     return _table(header, body, row_class=[""] * (len(body) - 1) + ["total"]) + f'<p class="sub">{_e(note)}</p>'
 
 
+def _agreement_table(model: StairModel) -> str:
+    """The written values beside the measured ones, wherever they differ; and the fit's warnings."""
+    rows = tables.agreement_rows(model)
+    warn = "".join(f'<p class="sub">Warning: {_e(w)}</p>' for w in model.warnings)
+    if not rows:
+        return warn
+    body = [[_e(r.item), _e(r.quantity), _f(r.fitted, 4), _f(r.measured, 4), _f(r.difference, 4), _f(r.allowed, 4),
+             "yes" if r.agrees else "NO"] for r in rows]
+    unit = " (m; direction in degrees, start as the distance)"
+    return ("<h3>Fitted and measured</h3>"
+            + _table(("Item", "Quantity", "Fitted", "Measured", "Difference", "Allowed", "Agrees"), body, left=2)
+            + f'<p class="sub">{_e("Where the written design differs from the measurement" + unit + ".")}</p>' + warn)
+
+
 def _measured_table(stair: StairParameters) -> str:
     body = []
     for i, f in enumerate(stair.flights):
@@ -258,6 +272,8 @@ def render_report(
         if s is not None:
             parts.append("<h3>Measured</h3>")
             parts.append(_measured_table(s))
+        if m is not None:
+            parts.append(_agreement_table(m))
         if xyz is not None and s is not None and len(xyz):
             mask = figures.points_of_stair(xyz, lab, s)
             if not mask.any() and lab is not None:  # labels missing the stair: fall back to the box
