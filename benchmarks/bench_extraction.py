@@ -4,7 +4,12 @@ Simulates TLS scans of every stair type (rotated, far from the origin, two-stair
 and stair-free scenes included) with :func:`scan2ifc.synth.simulate`, extracts
 the stairs with both methods, and prints side by side: detection rate, stairs
 invented, stair type right, risers-count exact rate per flight, mean absolute
-error of riser height, going, width, landing elevation and storey elevations.
+error of riser height, going, width, landing elevation and storey elevations;
+then, per stair family, the fit against the measurement as the pipeline runs
+it (cut at the storey levels, template fitted and checked): how many stairs a
+template agreed with, how many were written as measured, and the worst
+fitted-versus-measured disagreement (difference over what is allowed, the
+measured uncertainty x 2 plus the template's tolerance: at most 1 agrees).
 
 The labels the extraction starts from are the simulator's ground truth
 (``--labels truth``, the extraction alone), a trained classifier's
@@ -28,6 +33,8 @@ from collections import defaultdict
 import numpy as np
 
 from scan2ifc.stairs import extract_stairs
+from scan2ifc.stairs.fit import AS_MEASURED, compare_with_measurement, fit_template
+from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
 from scan2ifc.synth import simulate
 from scan2ifc.types import stair_parameters_from_dict
 
@@ -125,6 +132,8 @@ class Tally:
         self.counts = {m: defaultdict(int) for m in METHODS}
         self.times = {m: 0.0 for m in METHODS}
         self.label_time = 0.0
+        # per method and family: (worst Disagreement or None, template) of every fitted stair
+        self.fits = {m: defaultdict(list) for m in METHODS}
 
     def run(self, name, cloud, labels, truths, verbose):
         for m in METHODS:
@@ -141,6 +150,11 @@ class Tally:
                 c["negative_clean"] += int(len(found) == 0)
             for t, f in pairs:
                 score(self.stats[m], t, f)
+            family = name.split("-")[0]
+            for f in found:
+                for part in split_at_storeys(f, floor_levels(cloud, labels, f)):
+                    model = fit_template(part)
+                    self.fits[m][family].append((compare_with_measurement(model).worst, model.template))
             if verbose:
                 print(f"{self.source:<5} {name:<28} {m:<7} found {len(pairs)}/{len(truths)} invented {invented} | "
                       f"{_describe(found)} | truth {_describe(truths)}", flush=True)
@@ -182,6 +196,21 @@ class Tally:
         row("direction MAE [deg]", mae("planes", "direction", 1.0).strip(), mae("thesis", "direction", 1.0).strip())
         row("landings missed or extra", str(sum(stats["planes"]["landing_missing"])), str(sum(stats["thesis"]["landing_missing"])), ratio=False)
         row("extraction time [s]", f"{times['planes']:.1f}", f"{times['thesis']:.1f}", ratio=False)
+        self.fit_table()
+
+    def fit_table(self) -> None:
+        """Per family: the worst fitted-versus-measured disagreement of the written models."""
+        print()
+        print("fit against the measurement (what the IFC would hold), per family")
+        print(f"{'family':<20}{'method':<8}{'stairs':>7}{'template':>9}{'as meas.':>9}{'worst':>7}  worst value")
+        for m in METHODS:
+            for family, fits in sorted(self.fits[m].items()):
+                worst = [w for w, _ in fits if w is not None]
+                as_measured = sum(t == AS_MEASURED for _, t in fits)
+                w = max(worst, key=lambda r: r.ratio) if worst else None
+                ratio = f"{w.ratio:7.2f}" if w is not None else "    n/a"
+                print(f"{family:<20}{m:<8}{len(fits):>7}{len(fits) - as_measured:>9}{as_measured:>9}{ratio}  "
+                      f"{w.text() if w is not None else ''}")
 
 
 def main(argv=None) -> int:

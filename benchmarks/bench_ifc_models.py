@@ -3,9 +3,15 @@
 For each stair catalogued in ../shared/data/README.md, the stair's tessellated geometry (and the slabs
 around it) is scanned by the simulator's scanner from stations around it; the scan then goes through
 the whole pipeline (classifier included) and, separately, through the extraction alone with the
-scanner's true labels. Printed per stair: expected vs measured risers, riser height, going, width.
+scanner's true labels. Printed per stair: expected vs measured risers, riser height, going, width;
+for the pipeline also the template written (AS_MEASURED when no design agreed with the scan) and
+the worst fitted-versus-measured disagreement (difference over what is allowed: at most 1 agrees).
 
-    python benchmarks/bench_ifc_models.py [--points 800000] [--noise 0.002]
+Then the stairwells whose stairs are stacked one per storey (STACKS): the stairs of two or more
+storeys scanned together, through the pipeline to an IFC read back with ifcopenshell: one IfcStair
+per storey pair, each on the storey its model's stair stands on, is the answer.
+
+    python benchmarks/bench_ifc_models.py [--points 800000] [--noise 0.002] [--stacks-only]
 """
 
 from __future__ import annotations
@@ -18,10 +24,16 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ifc_scenes import EXPECTED, SHARED, stair_scene  # noqa: E402
+from ifc_scenes import EXPECTED, LABEL_OF, SHARED, _shape, stair_scene  # noqa: E402
+
+#: stairwells with one stair per storey: (file, stair indices bottom to top, what they are)
+STACKS = (
+    ("bimserver-testfiles/AC11-Institute-Var-2-IFC.ifc", (1, 2), "ArchiCAD, three-quarter turns, EG and 1-OG"),
+    ("ifc-more/Office_Building_Architectural_IFC_export.ifczip", (7, 3), "Revit, double-return concrete stairs, EG and 1. OG"),
+)
 
 
-def stations_on_stair(v, t, lab, height=1.5):
+def stations_on_stair(v, t, lab, height=1.5, qs=(0.0, 0.5, 1.0)):
     """Where a surveyor sets up: at the foot, half-way up (on the landing if there is one) and at the
     head of the stair, ``height`` above the walking surface there: stations around the model's
     bounding box would stand behind the stairwell's walls."""
@@ -31,7 +43,7 @@ def stations_on_stair(v, t, lab, height=1.5):
     up = (area > 1e-9) & (n[:, 2] > 0.95 * area)
     c = tri[up].mean(axis=1)
     order = np.argsort(c[:, 2], kind="stable")
-    picks = [c[order[int(q * (len(order) - 1))]] for q in (0.0, 0.5, 1.0)]
+    picks = [c[order[int(q * (len(order) - 1))]] for q in qs]
     return np.array([(p[0], p[1], p[2] + height) for p in picks], float)
 
 
@@ -44,6 +56,104 @@ def scan_stair(exp, n_points, noise, seed):
     lo, hi = box[0] - [2.5, 2.5, 1.0], box[1] + [2.5, 2.5, 3.0]
     keep = np.all((cloud.xyz >= lo) & (cloud.xyz <= hi), axis=1)
     return cloud.select(keep)
+
+
+def stairwell_scene(file, indices, margin: float = 2.0):
+    """Mesh of several IfcStair of one model (stacked in one stairwell) and the slabs and walls around them;
+    also each stair's storey elevation (its container's) and bounding box. Labels as :mod:`ifc_scenes`."""
+    import ifcopenshell
+    import ifcopenshell.geom
+
+    model = ifcopenshell.open(str(SHARED / file))
+    settings = ifcopenshell.geom.settings()
+    settings.set("use-world-coords", True)
+    verts, tris, labels, inst, ids, levels = [], [], [], [], set(), []
+    n = 0
+
+    def add(v, f, label, instance):
+        nonlocal n
+        verts.append(v)
+        tris.append(f + n)
+        labels.append(np.full(len(f), label, np.uint8))
+        inst.append(np.full(len(f), instance, np.int32))
+        n += len(v)
+
+    stairs = model.by_type("IfcStair")
+    for k in indices:
+        stair = stairs[k]
+        parts = [stair] + [o for r in getattr(stair, "IsDecomposedBy", ()) for o in r.RelatedObjects]
+        ids |= {p.id() for p in parts}
+        for p in parts:
+            sh = _shape(settings, p)
+            if sh is not None:
+                add(*sh, LABEL_OF.get(p.is_a(), 55), 1)
+        storey = [r.RelatingStructure for r in getattr(stair, "ContainedInStructure", ())]
+        levels.append(float(storey[0].Elevation) if storey and storey[0].Elevation is not None else float("nan"))
+    sv = np.vstack(verts)
+    lo, hi = sv.min(0), sv.max(0)
+    box_lo, box_hi = lo - [margin, margin, 0.6], hi + [margin, margin, 0.6]
+    for cls, label in (("IfcSlab", 33), ("IfcWall", 11), ("IfcWallStandardCase", 11)):
+        for el in model.by_type(cls):
+            if el.id() in ids:
+                continue
+            lab, ins = (55, 1) if cls == "IfcSlab" and el.PredefinedType == "LANDING" else (label, 0)
+            sh = _shape(settings, el)
+            if sh is None:
+                continue
+            v, f = sh
+            near = np.all(v[f].max(axis=1) >= box_lo, axis=1) & np.all(v[f].min(axis=1) <= box_hi, axis=1)
+            if near.any():
+                add(v, f[near], lab, ins)
+    # the file's storey elevations may be in the file's unit; the geometry is in metres
+    scale = 1.0
+    try:
+        import ifcopenshell.util.unit
+
+        scale = float(ifcopenshell.util.unit.calculate_unit_scale(model))
+    except Exception:
+        pass
+    return (np.vstack(verts), np.vstack(tris), np.concatenate(labels), np.concatenate(inst), np.stack([lo, hi]),
+            [l * scale for l in levels])
+
+
+def stacked_rows(n_points, noise, seed, tmp):
+    """Each stack through the pipeline to an IFC; the IfcStair read back with their storeys."""
+    import ifcopenshell
+
+    from scan2ifc.pipeline import run_pipeline
+    from scan2ifc.synth import scan_mesh
+
+    print()
+    print("stairwells with one stair per storey: IfcStair written per storey pair")
+    print(f"{'model':<44} {'stairs':>6} {'IfcStair':>8}  storeys expected -> written (template, worst)")
+    for file, indices, what in STACKS:
+        if not (SHARED / file).is_file():
+            continue
+        t0 = time.perf_counter()
+        try:
+            v, t, lab, inst, box, levels = stairwell_scene(file, indices)
+            stations = np.vstack([stations_on_stair(v, t, lab, qs=np.linspace(0, 1, 3 * len(indices)))])
+            cloud = scan_mesh(v, t, lab, inst, stations, n_points=n_points * len(indices), noise=noise, seed=seed)
+            keep = np.all((cloud.xyz >= box[0] - [2.5, 2.5, 1.0]) & (cloud.xyz <= box[1] + [2.5, 2.5, 3.0]), axis=1)
+            cloud = cloud.select(keep)
+            out = Path(tmp) / (Path(file).stem + ".ifc")
+            r = run_pipeline(cloud.with_attributes(label=np.zeros(len(cloud), np.uint8)), out)
+            f = ifcopenshell.open(str(out))
+            written = sorted(float(st.ContainedInStructure[0].RelatingStructure.Elevation) for st in f.by_type("IfcStair"))
+            fits = ", ".join(f"{m.template} {_worst(m)}" for m in r.models)
+            ok = len(written) == len(indices) and all(abs(a - b) < 0.3 for a, b in zip(sorted(levels), written))
+            print(f"{Path(file).name[:44]:<44} {len(indices):>6} {len(written):>8}  "
+                  f"{', '.join(f'{z:.2f}' for z in sorted(levels))} -> {', '.join(f'{z:.2f}' for z in written)} "
+                  f"{'OK' if ok else 'WRONG'} ({fits}) {time.perf_counter() - t0:.0f} s  [{what}]")
+        except Exception as exc:
+            print(f"{Path(file).name[:44]:<44} error {type(exc).__name__}: {str(exc)[:100]}")
+
+
+def _worst(model) -> str:
+    from scan2ifc.stairs.fit import compare_with_measurement
+
+    w = compare_with_measurement(model).worst
+    return "n/a" if w is None else f"{w.ratio:.2f}"
 
 
 def summarise(stairs):
@@ -79,6 +189,7 @@ def main(argv=None) -> int:
     ap.add_argument("--points", type=float, default=8e5)
     ap.add_argument("--noise", type=float, default=0.002)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--stacks-only", action="store_true", help="only the stairwells with one stair per storey")
     args = ap.parse_args(argv)
     if not SHARED.is_dir():
         print(f"{SHARED} is absent: nothing to measure")
@@ -86,7 +197,14 @@ def main(argv=None) -> int:
     from scan2ifc.pipeline import run_pipeline
     from scan2ifc.stairs import extract_stairs
 
-    hdr = f"{'model':<34} {'mode':<9} {'risers':>11} {'riser mm':>15} {'going mm':>15} {'width mm':>15} {'s':>5}"
+    if args.stacks_only:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            stacked_rows(int(args.points), args.noise, args.seed, tmp)
+        return 0
+    hdr = (f"{'model':<34} {'mode':<9} {'risers':>11} {'riser mm':>15} {'going mm':>15} {'width mm':>15} {'s':>5}"
+           "  template / worst")
     print(hdr)
     print("-" * len(hdr))
     errs = {"pipeline": [], "labels": []}
@@ -96,9 +214,12 @@ def main(argv=None) -> int:
         cloud = scan_stair(exp, int(args.points), args.noise, args.seed)
         for mode in ("labels", "pipeline"):
             t0 = time.perf_counter()
+            fits = ""
             try:
                 if mode == "pipeline":
-                    got = summarise(run_pipeline(cloud.with_attributes(label=np.zeros(len(cloud), np.uint8)), None).stairs)
+                    r = run_pipeline(cloud.with_attributes(label=np.zeros(len(cloud), np.uint8)), None)
+                    got = summarise(r.stairs)
+                    fits = ", ".join(f"{m.template} {_worst(m)}" for m in r.models)
                 else:
                     got = summarise(extract_stairs(cloud, cloud.attributes["label"]))
             except Exception as exc:
@@ -114,13 +235,17 @@ def main(argv=None) -> int:
                 f"{name:<34} {mode:<9} {got['risers']:>4} / {exp.risers:<4} "
                 f"{1000 * got['riser_height']:7.1f}/{1000 * exp.riser_height:<7.1f} "
                 f"{1000 * got['going']:7.1f}/{1000 * exp.going:<7.1f} "
-                f"{1000 * got['width']:7.0f}/{1000 * exp.width:<7.0f} {dt:5.1f}"
+                f"{1000 * got['width']:7.0f}/{1000 * exp.width:<7.0f} {dt:5.1f}  {fits}"
             )
     for mode, rows in errs.items():
         if rows:
             a = np.array(rows, float)
             print(f"{mode}: risers exact {a[:, 0].mean():.0%}, MAE riser {1000 * a[:, 1].mean():.1f} mm, "
                   f"going {1000 * a[:, 2].mean():.1f} mm, width {1000 * a[:, 3].mean():.1f} mm over {len(a)} stairs")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        stacked_rows(int(args.points), args.noise, args.seed, tmp)
     k = kinect_row()
     if k is not None:
         print("Kinect 0001_cloud.pcd (real RGB-D frame; published: 4 risers, 110/110/112/104 mm, goings 280/277/270/283 mm):")

@@ -359,3 +359,19 @@ def test_unknown_values_are_indeterminate_not_failures():
     for rid in ("neufert.step_rule", "din18065-general.riser_height", "din18065-general.going",
                 "din18065-general.width", "din18065-general.min_risers", "uk-k.pitch"):
         assert only(res, rid)[0].status == "indeterminate", rid
+
+
+def test_codes_judge_the_measurement_and_the_model_checks_the_design():
+    # the design's going sits on a template bound far from the measured 277 mm: the codes must
+    # not judge the design's 150 mm, the model checks must (and do) judge the design
+    design = FlightModel(4, 3, 0.176, 0.15, 1.1, (0.0, 0.0, 0.0), (1.0, 0.0))
+    measured = stair(flight(4, 0.176, 0.277, sr=0.0003, sg=0.0005))
+    model = StairModel("t", "STRAIGHT_RUN_STAIR", "none", (design,), (), (0.0, 0.704), measured=measured)
+    res = check_rules(model, ["din18065-general"])
+    going = only(res, "din18065-general.going")[0]
+    assert going.actual == pytest.approx(0.277) and going.status == "pass"
+    assert only(check_rules(model.measured, ["din18065-general"], constraints=False), "din18065-general.going")[0] == going
+    treads = only(res, "model.treads")[0]
+    assert treads.actual == 3 and treads.status == "pass"
+    bare = StairModel("t", "STRAIGHT_RUN_STAIR", "none", (design,), (), (0.0, 0.704))
+    assert only(check_rules(bare, ["din18065-general"]), "din18065-general.going")[0].status == "fail"

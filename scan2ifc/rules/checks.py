@@ -15,6 +15,11 @@ carries sqrt(2) times that. A design (:class:`~scan2ifc.types.StairModel`) is
 exact, unless it carries its measurement (``StairModel.measured`` with as many
 flights): then the design values are checked with the measured uncertainties
 and the per-step rules read the measured steps against the design's nominal.
+
+Which stair a code judges (:func:`check_rules`): the stair codes judge what was
+measured, so for a design that carries its measurement they read the
+measurement, with its uncertainty; the model checks (code ``"model"``) judge the
+design itself: one that fails says the fit is wrong, not the stair.
 """
 
 from __future__ import annotations
@@ -613,6 +618,8 @@ def check_rules(stair, codes: Sequence = DEFAULT_CODES, *, coverage: float = 2.0
     ----------
     stair : StairParameters, StairModel or scan2ifc.ifc.read.StairRecord
         What to check. Measured values carry their uncertainty; a model is exact.
+        A model that carries its measurement (``measured``, as many flights) has its
+        measurement judged by the stair codes and itself by the model checks.
     codes : sequence of str or CodeSet
         Code names (see :func:`~scan2ifc.rules.available_codes`) or loaded code sets.
     coverage : float
@@ -644,8 +651,12 @@ def check_rules(stair, codes: Sequence = DEFAULT_CODES, *, coverage: float = 2.0
     if constraints and not any(s.id == "model" for s in sets):
         sets.insert(0, load_code("model"))
     view = stair_view(stair)
+    measured = getattr(stair, "measured", None) if isinstance(stair, StairModel) else None
+    code_view = (stair_view(measured) if measured is not None and len(measured.flights) == len(stair.flights)
+                 else view)
     results: list[RuleResult] = []
     for code in sets:
+        v = view if code.id == "model" else code_view
         for rule in code.rules:
-            results.extend(CHECKS[rule.check](view, rule, code=code.id, coverage=float(coverage)))
+            results.extend(CHECKS[rule.check](v, rule, code=code.id, coverage=float(coverage)))
     return results
