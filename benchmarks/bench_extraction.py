@@ -209,8 +209,8 @@ class Tally:
                 as_measured = sum(t == AS_MEASURED for _, t in fits)
                 w = max(worst, key=lambda r: r.ratio) if worst else None
                 ratio = f"{w.ratio:7.2f}" if w is not None else "    n/a"
-                print(f"{family:<20}{m:<8}{len(fits):>7}{len(fits) - as_measured:>9}{as_measured:>9}{ratio}  "
-                      f"{w.text() if w is not None else ''}")
+                what = "" if w is None else (w.text() if w.ratio > 0 else "every value as measured")
+                print(f"{family:<20}{m:<8}{len(fits):>7}{len(fits) - as_measured:>9}{as_measured:>9}{ratio}  {what}")
 
 
 def main(argv=None) -> int:

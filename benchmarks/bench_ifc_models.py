@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import ifc_scenes  # noqa: E402
 from ifc_scenes import EXPECTED, LABEL_OF, SHARED, _shape, stair_scene  # noqa: E402
 
 #: stairwells with one stair per storey: (file, stair indices bottom to top, what they are)
@@ -185,12 +186,18 @@ def kinect_row():
 
 
 def main(argv=None) -> int:
+    global SHARED
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=float, default=8e5)
     ap.add_argument("--noise", type=float, default=0.002)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--stacks-only", action="store_true", help="only the stairwells with one stair per storey")
+    ap.add_argument("--data", type=Path, default=None,
+                    help="the shared data folder (default ../shared/data beside the checkout; a git worktree "
+                         "elsewhere names it here)")
     args = ap.parse_args(argv)
+    if args.data is not None:
+        SHARED = ifc_scenes.SHARED = args.data
     if not SHARED.is_dir():
         print(f"{SHARED} is absent: nothing to measure")
         return 0

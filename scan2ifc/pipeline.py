@@ -582,8 +582,10 @@ def summary_lines(result: PipelineResult) -> list[str]:
                 f"going {_value(fm.going, f.going.value)}, width {_value(fm.width, f.width.value, digits=0)}"
             )
         worst = compare_with_measurement(m).worst
-        if worst is not None:
+        if worst is not None and worst.ratio > 0:
             lines.append(f"    fit: worst disagreement {worst.text()}")
+        elif worst is not None:
+            lines.append("    fit: every written value is the measured one")
         for w in m.warnings:
             lines.append(f"    warning: {w}")
         lines.append("    checks (measured stair): " + _status_counts(checks))

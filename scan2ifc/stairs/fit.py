@@ -375,7 +375,10 @@ def fit_template(
             if rejected:
                 log.warning("%s: template %s agrees with the measurement after %s were rejected",
                             who, tpl.name, ", ".join(r.split(":")[0] for r in rejected))
-            return _with_agreement(model, agreement, tuple(f"rejected {r}" for r in rejected))
+            notes = tuple(f"rejected {r}" for r in rejected[:3])
+            if len(rejected) > 3:
+                notes += (f"and {len(rejected) - 3} more designs rejected",)
+            return _with_agreement(model, agreement, notes)
         bad = agreement.failures[0]
         rejected.append(f"{tpl.name}: {bad.text()}")
         log.info("%s: template %s rejected: %s", who, tpl.name, bad.text())
