@@ -110,3 +110,38 @@ def test_report_shows_fitted_and_measured_side_by_side(tmp_path):
     render_report(out, stairs=[p], models=[m], checks=[[]])
     html = out.read_text()
     assert "Fitted and measured" in html and "0.284" in html
+
+
+def test_summary_json_sheet_and_ifc_carry_the_same_numbers(tmp_path):
+    """One design, four outputs: the going and riser height of every flight agree to the digit shown."""
+    ifcopenshell = pytest.importorskip("ifcopenshell")
+    pytest.importorskip("openpyxl")
+    from scan2ifc.export import export_excel
+    from scan2ifc.export.excel import parameter_sheet_name, read_parameter_sheet
+    from scan2ifc.ifc import write_ifc
+
+    p = _half_turn(depth=1.2)
+    noisy = tuple(dataclasses.replace(f, going=Measured(g, 0.001, 7), width=Measured(wd, 0.005, 50))
+                  for f, g, wd in zip(p.flights, (0.2843, 0.2788), (1.012, 0.991)))
+    p = dataclasses.replace(p, flights=noisy)
+    cfg = pipeline.default_config()
+    checks, fit_checks, models = pipeline._check_stairs((p,), (fit_template(p),), cfg, None)
+    m = models[0]
+    result = pipeline.PipelineResult(source="scan", point_count=1, stairs=(p,), models=models, checks=checks,
+                                     timings={}, peak_memory_mb=0.0, fit_checks=fit_checks)
+    text = "\n".join(pipeline.summary_lines(result))
+    write_ifc(models, tmp_path / "s.ifc")
+    export_excel(models, tmp_path / "s.xlsx", checks=checks)
+    pipeline._write_json(tmp_path / "s.json", (p,), models, checks, "scan", fit_checks)
+    doc = json.loads((tmp_path / "s.json").read_text())
+    sheet = read_parameter_sheet(tmp_path / "s.xlsx", sheet=parameter_sheet_name(0))
+    ifc = ifcopenshell.open(str(tmp_path / "s.ifc"))
+    flights = sorted(ifc.by_type("IfcStairFlight"), key=lambda e: e.Name)
+    for k, fm in enumerate(m.flights):
+        assert flights[k].TreadLength == pytest.approx(fm.going, abs=1e-9)
+        assert flights[k].RiserHeight == pytest.approx(fm.riser_height, abs=1e-9)
+        assert doc["models"][0]["flights"][k]["going"] == pytest.approx(fm.going, abs=1e-12)
+        assert sheet[1 + k][6] == pytest.approx(fm.going, abs=1e-9) and sheet[1 + k][5] == pytest.approx(fm.riser_height, abs=1e-9)
+        assert f"going {1000 * fm.going:.1f} mm" in text and f"x {1000 * fm.riser_height:.1f} mm" in text
+    # and the measured value stands beside the written one where they differ
+    assert "(measured 284.3)" in text and "(measured 278.8)" in text
