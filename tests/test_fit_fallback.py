@@ -138,7 +138,8 @@ def test_tolerances_come_from_the_template_file(tmp_path):
     rng = np.random.default_rng(3)
     f = _flight((0.0, 0.0, 0.0), (1.0, 0.0), 12, 0.175, 0.28, 1.1)
     goings = tuple(0.28 + rng.normal(0, 0.004, 11))
-    f = dataclasses.replace(f, goings=goings, going=Measured(float(np.mean(goings)), 0.0005, 11))
+    # (no uncertainty stated: the tolerances alone decide)
+    f = dataclasses.replace(f, goings=goings, going=Measured(float(np.mean(goings)), 0.0, 11), width=Measured(1.1))
     p = StairParameters(flights=(f,), bottom_elevation=Measured(0.0), top_elevation=Measured(2.1))
     good = fit_template(p)
     assert good.template == "STRAIGHT_RUN_STAIR"

@@ -269,7 +269,7 @@ def test_fit_forced_and_user_file(tmp_path):
     # a forced design that contradicts the measurement is not written: the stair is, as measured
     checked = fit_template(p, "STRAIGHT_QUARTER_TURN_STAIR_RIGHT")
     assert checked.template == "AS_MEASURED"
-    assert any("STRAIGHT_QUARTER_TURN_STAIR_RIGHT" in w and "direction" in w for w in checked.warnings)
+    assert any("STRAIGHT_QUARTER_TURN_STAIR_RIGHT: flight 1 starts" in w for w in checked.warnings)
     best = fit_template(p)
     assert forced.residuals["riser_position_rms"] > 100 * best.residuals["riser_position_rms"] + 0.05
     data = json.loads((TEMPLATE_DIR / "two_quarter_turn_stair_right.json").read_text())

@@ -192,8 +192,11 @@ def compare_with_measurement(model: StairModel, params: StairParameters | None =
         rows.append(Disagreement("width", w, fm.width, float(f.width.value), k * sig(f.width) + tol["width"]))
         rows.append(Disagreement("direction", w, _angle_deg(fm.direction, f.direction), 0.0,
                                  tol["direction_deg"], "deg"))
+        # the start's own uncertainty: across the flight its centre line (half the width's, the two
+        # side edges erring apart), along it the first riser's place (the going's)
+        s_start = math.hypot(sig(f.width) / 2, sig(f.going))
         rows.append(Disagreement("flight_start", w, float(np.linalg.norm(np.subtract(fm.start, f.start))), 0.0,
-                                 tol["flight_start"]))
+                                 k * s_start + tol["flight_start"]))
     # a model landing and the measured one below the same flight's top
     by_below = {l.flight_below: l for l in params.landings if l.flight_below is not None}
     for j, lm in enumerate(model.landings):

@@ -78,7 +78,9 @@ _PART_KINDS = ("flight", "landing", "winder")
 #: +-5 mm construction tolerance; going: one design going for flights whose measured goings differ
 #: by a few millimetres; width: widths measured between side edges (stringers, balusters) scatter
 #: by centimetres; landing depth: a landing is seen in part; levels: as the model check
-#: ``flights_meet_landings`` (2 cm).
+#: ``flights_meet_landings`` (2 cm); direction: a short flight's measured direction scatters by a
+#: few degrees (no uncertainty is carried for it), while a wrong layout is off by tens of degrees;
+#: flight start: beside the start's own uncertainty (half the width's across, the going's along).
 DEFAULT_TOLERANCES: dict[str, float] = {
     "risers": 0.0,
     "riser_height": 0.005,
@@ -87,7 +89,7 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "landing_depth": 0.10,
     "landing_elevation": 0.02,
     "storey_elevation": 0.02,
-    "direction_deg": 2.0,
+    "direction_deg": 5.0,
     "flight_start": 0.05,
 }
 
