@@ -145,3 +145,22 @@ def test_summary_json_sheet_and_ifc_carry_the_same_numbers(tmp_path):
         assert f"going {1000 * fm.going:.1f} mm" in text and f"x {1000 * fm.riser_height:.1f} mm" in text
     # and the measured value stands beside the written one where they differ
     assert "(measured 284.3)" in text and "(measured 278.8)" in text
+
+
+def test_the_pipeline_cuts_a_stair_at_the_floors_beside_its_stairwell():
+    import numpy as np
+
+    from scan2ifc.constants import Label
+    from scan2ifc.types import PointCloud
+    from test_fit_fallback import _stacked
+
+    p, levels = _stacked()
+    rng = np.random.default_rng(1)
+    xyz = np.c_[rng.uniform(-2.5, -0.5, (2000, 2)) + (0.0, 1.5), rng.choice(levels, 2000)]
+    labels = np.full(len(xyz), int(Label.FLOOR), np.uint8)
+    cfg = pipeline.default_config()
+    parts = pipeline._split_storeys((p,), PointCloud(xyz), labels, cfg)
+    assert [len(s.flights) for s in parts] == [2, 2]
+    assert pipeline._split_storeys((p,), PointCloud(xyz), None, cfg) == (p,)  # no labels, no floors to read
+    cfg["storeys"]["min_storey_height"] = 5.0  # storeys this high: the stair is one
+    assert len(pipeline._split_storeys((p,), PointCloud(xyz), labels, cfg)) == 1
