@@ -209,7 +209,7 @@ class Tally:
                 as_measured = sum(t == AS_MEASURED for _, t in fits)
                 w = max(worst, key=lambda r: r.ratio) if worst else None
                 ratio = f"{w.ratio:7.2f}" if w is not None else "    n/a"
-                what = "" if w is None else (w.text() if w.ratio > 0 else "every value as measured")
+                what = "" if w is None else (w.text() if w.ratio > 0 else "every value equals the measured one")
                 print(f"{family:<20}{m:<8}{len(fits):>7}{len(fits) - as_measured:>9}{as_measured:>9}{ratio}  {what}")
 
 
