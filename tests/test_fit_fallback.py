@@ -118,6 +118,14 @@ def test_a_u_without_its_landing_is_written_as_measured():
     _as_measured(m, p)
     # the half-turn design was tried first and its landing depth was a guess
     assert "HALF_TURN_STAIR_LEFT: landing_length_1 was not measured" in m.warnings[0]
+    # as the extraction reports it: a landing that only spans the two riser lines, 0 deep
+    x = f1.end[0]
+    flat = Landing(Measured(f1.end[2], 0.002, 0), ((x, -0.575), (x, -0.575), (x, 1.825), (x, 1.825)), 0, 1)
+    q = dataclasses.replace(p, landings=(flat,))
+    m = fit_template(q)
+    _as_measured(m, q)
+    assert "HALF_TURN_STAIR_LEFT: landing_length_1 ends on its bound 300.0 mm" in m.warnings[0]
+    assert m.landings == ()  # 0 deep: no slab is written
     # the design is still had on request, and then its guess is there to see
     forced = fit_template(p, "HALF_TURN_STAIR_LEFT", verify=False)
     assert forced.template == "HALF_TURN_STAIR_LEFT"

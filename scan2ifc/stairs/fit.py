@@ -57,6 +57,9 @@ log = logging.getLogger(__name__)
 #: the template name of a stair written flight by flight as it was measured
 AS_MEASURED = "AS_MEASURED"
 
+#: plan area (m2) below which a measured landing is written as no slab at all
+MIN_LANDING_AREA = 0.01
+
 #: coverage factor of the measured uncertainty when a fitted value is compared with it
 #: (the code checks' default k = 2, about 95 %)
 COVERAGE = 2.0
@@ -429,7 +432,8 @@ def model_from_measurement(params: StairParameters, *, warning: str = "") -> Sta
         LandingModel(elevation=float(l.elevation.value), outline=tuple((float(x), float(y)) for x, y in l.outline),
                      thickness=float(l.thickness) if l.thickness else 0.2, flight_below=l.flight_below,
                      flight_above=l.flight_above)
-        for l in params.landings if len(l.outline) >= 3
+        # a landing the scan shows no deeper than its riser lines is no slab (a U without its landing)
+        for l in params.landings if len(l.outline) >= 3 and _area(l.outline) >= MIN_LANDING_AREA
     )
     bottom, top = float(params.bottom_elevation.value), float(params.top_elevation.value)
     if not top > bottom:  # storey levels not measured: where the flights start and end
@@ -448,6 +452,11 @@ def model_from_measurement(params: StairParameters, *, warning: str = "") -> Sta
         name=params.name,
     )
     return _with_agreement(model, compare_with_measurement(model, params), (warning,) if warning else ())
+
+
+def _area(outline) -> float:
+    o = np.asarray(outline, float).reshape(-1, 2)
+    return 0.5 * abs(float(o[:, 0] @ np.roll(o[:, 1], -1) - o[:, 1] @ np.roll(o[:, 0], -1)))
 
 
 def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
