@@ -10,6 +10,9 @@ it (cut at the storey levels, template fitted and checked): how many stairs a
 template agreed with, how many were written as measured, and the worst
 fitted-versus-measured disagreement (difference over what is allowed, the
 measured uncertainty x 2 plus the template's tolerance: at most 1 agrees).
+Last, stairwells of two storeys (two simulated scenes stacked, one stair per
+storey: the extraction sees one chain): the stairs the pipeline writes after
+cutting at the floors beside the stairwell, against one per storey pair.
 
 The labels the extraction starts from are the simulator's ground truth
 (``--labels truth``, the extraction alone), a trained classifier's
@@ -62,6 +65,44 @@ def scenes(quick: bool):
     if quick:
         extra, negatives = extra[:1], negatives[:1]
     return out + extra + negatives
+
+
+def stacked(stair_type, turn, seed, n_points, noise, mode):
+    """Two scenes of the same design, the second a storey higher: a stairwell through three storeys.
+
+    Returns the cloud, its labels (the simulator's) and the storey levels of the truth."""
+    from scan2ifc.types import PointCloud
+
+    off = np.array([5.0e5, 5.0e6, 10.0])
+    kw = dict(stair_type=stair_type, turn=turn, seed=seed, rotation=0.0, n_points=n_points, noise=noise, mode=mode,
+              storey_height=3.0, upper_storey_height=3.0)
+    a = simulate(offset=off, **kw)
+    t = stair_parameters_from_dict(a.truth["stairs"][0])
+    h = t.top_elevation.value - t.bottom_elevation.value
+    b = simulate(offset=off + [0.0, 0.0, h], **kw)
+    xyz = np.vstack([a.cloud.xyz, b.cloud.xyz])
+    labels = np.concatenate([a.cloud.attributes["label"], b.cloud.attributes["label"]])
+    levels = (t.bottom_elevation.value, t.top_elevation.value, t.top_elevation.value + h)
+    return PointCloud(xyz, {"label": labels}), labels, levels
+
+
+def stacked_table(quick, n_points, noise, mode) -> None:
+    """One stair per storey pair: what the pipeline's storey cut and fit make of a two-storey stairwell."""
+    cases = [("half_turn", "left", 5)] if quick else [("half_turn", "left", 5), ("quarter_turn", "right", 6),
+                                                      ("straight", "left", 7), ("two_quarter_turn", "left", 8)]
+    print()
+    print("two-storey stairwells (truth labels): stairs the pipeline writes, one per storey pair expected")
+    print(f"{'scene':<24}{'chains':>7}{'flights':>9}{'stairs':>7}  storeys expected -> written (template)")
+    for stair_type, turn, seed in cases:
+        cloud, labels, levels = stacked(stair_type, turn, seed, n_points, noise, mode)
+        found = extract_stairs(cloud, labels)
+        parts = [part for f in found for part in split_at_storeys(f, floor_levels(cloud, labels, f))]
+        models = [fit_template(p) for p in parts]
+        written = sorted((m.storey_elevations[0], m.storey_elevations[-1], m.template) for m in models)
+        ok = len(written) == 2 and all(abs(a - b) < 0.05 for (a, _, _), b in zip(written, levels[:2]))
+        print(f"{stair_type + '-' + turn + '-' + str(seed):<24}{len(found):>7}{sum(len(f.flights) for f in found):>9}"
+              f"{len(models):>7}  {', '.join(f'{z:.3f}' for z in levels)} -> "
+              + "; ".join(f"{a:.3f}-{b:.3f} ({t})" for a, b, t in written) + ("  OK" if ok else "  WRONG"))
 
 
 def _anchor(stair) -> np.ndarray:
@@ -223,6 +264,7 @@ def main(argv=None) -> int:
                     help="extract from the simulator's labels, a classifier's, or both (default truth)")
     ap.add_argument("--model", default=None, help="classifier model file for --labels model/both (default: the packaged model)")
     ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
+    ap.add_argument("--no-stacked", action="store_true", help="leave out the two-storey stairwells")
     args = ap.parse_args(argv)
 
     sources = ("truth", "model") if args.labels == "both" else (args.labels,)
@@ -253,6 +295,8 @@ def main(argv=None) -> int:
         what = ("ground-truth labels" if src == "truth"
                 else f"classifier labels ({args.model or 'packaged model'}, {tally.label_time:.0f} s)")
         tally.table(f"{scene_line}\nlabels: {what}")
+    if not args.no_stacked:
+        stacked_table(args.quick, args.n_points, args.noise, args.mode)
     return 0
 
 

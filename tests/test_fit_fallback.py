@@ -219,3 +219,36 @@ def test_floor_levels_beside_the_stairwell():
     got = floor_levels(PointCloud(xyz), labels, p)
     assert got == pytest.approx(levels, abs=0.003)
     assert floor_levels(PointCloud(xyz), None, p) == ()
+
+
+def test_a_simulated_two_storey_stairwell_gives_one_ifc_stair_per_storey_pair(tmp_path):
+    """Two simulated half-turn stairs one storey apart (scan2ifc.synth, known truth): the extraction sees
+    one chain of four flights; cut at the floors beside it, fitted, written: two IfcStair on their storeys."""
+    ifcopenshell = pytest.importorskip("ifcopenshell")
+    from scan2ifc.ifc import write_ifc
+    from scan2ifc.stairs import extract_stairs
+    from scan2ifc.synth import simulate
+    from scan2ifc.types import PointCloud, stair_parameters_from_dict
+
+    off = np.array([1000.0, 2000.0, 10.0])
+    kw = dict(stair_type="half_turn", turn="left", seed=5, rotation=0.0, n_points=300_000, storey_height=3.0,
+              upper_storey_height=3.0)
+    a = simulate(offset=off, **kw)
+    b = simulate(offset=off + (0.0, 0.0, 3.0), **kw)
+    truth = stair_parameters_from_dict(a.truth["stairs"][0])
+    labels = np.concatenate([a.cloud.attributes["label"], b.cloud.attributes["label"]])
+    cloud = PointCloud(np.vstack([a.cloud.xyz, b.cloud.xyz]))
+    (chain,) = extract_stairs(cloud, labels)
+    assert len(chain.flights) == 4  # the defect: one stair through three storeys
+    parts = split_at_storeys(chain, floor_levels(cloud, labels, chain))
+    assert len(parts) == 2
+    models = [fit_template(p) for p in parts]
+    assert [m.template for m in models] == ["HALF_TURN_STAIR_LEFT"] * 2
+    for m in models:
+        for fm, tf in zip(m.flights, truth.flights):
+            assert fm.risers == tf.risers and fm.going == pytest.approx(tf.going.value, abs=0.005)
+    out = tmp_path / "stairwell.ifc"
+    write_ifc(models, out)
+    f = ifcopenshell.open(str(out))
+    storeys = sorted(st.ContainedInStructure[0].RelatingStructure.Elevation for st in f.by_type("IfcStair"))
+    assert storeys == pytest.approx([10.0, 13.0], abs=0.01)
