@@ -252,3 +252,17 @@ def test_a_simulated_two_storey_stairwell_gives_one_ifc_stair_per_storey_pair(tm
     f = ifcopenshell.open(str(out))
     storeys = sorted(st.ContainedInStructure[0].RelatingStructure.Elevation for st in f.by_type("IfcStair"))
     assert storeys == pytest.approx([10.0, 13.0], abs=0.01)
+
+
+def test_an_as_measured_model_round_trips_and_matches_the_schema():
+    from importlib.resources import files
+
+    from scan2ifc.types import stair_model_from_dict, to_dict
+
+    p, _ = _stacked()
+    m = fit_template(p)
+    back = stair_model_from_dict(json.loads(json.dumps(to_dict(m))))
+    assert back.warnings == m.warnings and back.template == "AS_MEASURED"
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((files("scan2ifc") / "schemas" / "stair_model.schema.json").read_text())
+    assert list(jsonschema.Draft202012Validator(schema).iter_errors(json.loads(json.dumps(to_dict(m))))) == []
