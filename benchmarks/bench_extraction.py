@@ -4,7 +4,15 @@ Simulates TLS scans of every stair type (rotated, far from the origin, two-stair
 and stair-free scenes included) with :func:`scan2ifc.synth.simulate`, extracts
 the stairs with both methods, and prints side by side: detection rate, stairs
 invented, stair type right, risers-count exact rate per flight, mean absolute
-error of riser height, going, width, landing elevation and storey elevations.
+error of riser height, going, width, landing elevation and storey elevations;
+then, per stair family, the fit against the measurement as the pipeline runs
+it (cut at the storey levels, template fitted and checked): how many stairs a
+template agreed with, how many were written as measured, and the worst
+fitted-versus-measured disagreement (difference over what is allowed, the
+measured uncertainty x 2 plus the template's tolerance: at most 1 agrees).
+Last, stairwells of two storeys (two simulated scenes stacked, one stair per
+storey: the extraction sees one chain): the stairs the pipeline writes after
+cutting at the floors beside the stairwell, against one per storey pair.
 
 The labels the extraction starts from are the simulator's ground truth
 (``--labels truth``, the extraction alone), a trained classifier's
@@ -28,6 +36,8 @@ from collections import defaultdict
 import numpy as np
 
 from scan2ifc.stairs import extract_stairs
+from scan2ifc.stairs.fit import AS_MEASURED, compare_with_measurement, fit_template
+from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
 from scan2ifc.synth import simulate
 from scan2ifc.types import stair_parameters_from_dict
 
@@ -55,6 +65,44 @@ def scenes(quick: bool):
     if quick:
         extra, negatives = extra[:1], negatives[:1]
     return out + extra + negatives
+
+
+def stacked(stair_type, turn, seed, n_points, noise, mode):
+    """Two scenes of the same design, the second a storey higher: a stairwell through three storeys.
+
+    Returns the cloud, its labels (the simulator's) and the storey levels of the truth."""
+    from scan2ifc.types import PointCloud
+
+    off = np.array([5.0e5, 5.0e6, 10.0])
+    kw = dict(stair_type=stair_type, turn=turn, seed=seed, rotation=0.0, n_points=n_points, noise=noise, mode=mode,
+              storey_height=3.0, upper_storey_height=3.0)
+    a = simulate(offset=off, **kw)
+    t = stair_parameters_from_dict(a.truth["stairs"][0])
+    h = t.top_elevation.value - t.bottom_elevation.value
+    b = simulate(offset=off + [0.0, 0.0, h], **kw)
+    xyz = np.vstack([a.cloud.xyz, b.cloud.xyz])
+    labels = np.concatenate([a.cloud.attributes["label"], b.cloud.attributes["label"]])
+    levels = (t.bottom_elevation.value, t.top_elevation.value, t.top_elevation.value + h)
+    return PointCloud(xyz, {"label": labels}), labels, levels
+
+
+def stacked_table(quick, n_points, noise, mode) -> None:
+    """One stair per storey pair: what the pipeline's storey cut and fit make of a two-storey stairwell."""
+    cases = [("half_turn", "left", 5)] if quick else [("half_turn", "left", 5), ("quarter_turn", "right", 6),
+                                                      ("straight", "left", 7), ("two_quarter_turn", "left", 8)]
+    print()
+    print("two-storey stairwells (truth labels): stairs the pipeline writes, one per storey pair expected")
+    print(f"{'scene':<24}{'chains':>7}{'flights':>9}{'stairs':>7}  storeys expected -> written (template)")
+    for stair_type, turn, seed in cases:
+        cloud, labels, levels = stacked(stair_type, turn, seed, n_points, noise, mode)
+        found = extract_stairs(cloud, labels)
+        parts = [part for f in found for part in split_at_storeys(f, floor_levels(cloud, labels, f))]
+        models = [fit_template(p) for p in parts]
+        written = sorted((m.storey_elevations[0], m.storey_elevations[-1], m.template) for m in models)
+        ok = len(written) == 2 and all(abs(a - b) < 0.05 for (a, _, _), b in zip(written, levels[:2]))
+        print(f"{stair_type + '-' + turn + '-' + str(seed):<24}{len(found):>7}{sum(len(f.flights) for f in found):>9}"
+              f"{len(models):>7}  {', '.join(f'{z:.3f}' for z in levels)} -> "
+              + "; ".join(f"{a:.3f}-{b:.3f} ({t})" for a, b, t in written) + ("  OK" if ok else "  WRONG"))
 
 
 def _anchor(stair) -> np.ndarray:
@@ -125,6 +173,8 @@ class Tally:
         self.counts = {m: defaultdict(int) for m in METHODS}
         self.times = {m: 0.0 for m in METHODS}
         self.label_time = 0.0
+        # per method and family: (worst Disagreement or None, template) of every fitted stair
+        self.fits = {m: defaultdict(list) for m in METHODS}
 
     def run(self, name, cloud, labels, truths, verbose):
         for m in METHODS:
@@ -141,6 +191,11 @@ class Tally:
                 c["negative_clean"] += int(len(found) == 0)
             for t, f in pairs:
                 score(self.stats[m], t, f)
+            family = name.split("-")[0]
+            for f in found:
+                for part in split_at_storeys(f, floor_levels(cloud, labels, f)):
+                    model = fit_template(part)
+                    self.fits[m][family].append((compare_with_measurement(model).worst, model.template))
             if verbose:
                 print(f"{self.source:<5} {name:<28} {m:<7} found {len(pairs)}/{len(truths)} invented {invented} | "
                       f"{_describe(found)} | truth {_describe(truths)}", flush=True)
@@ -182,6 +237,21 @@ class Tally:
         row("direction MAE [deg]", mae("planes", "direction", 1.0).strip(), mae("thesis", "direction", 1.0).strip())
         row("landings missed or extra", str(sum(stats["planes"]["landing_missing"])), str(sum(stats["thesis"]["landing_missing"])), ratio=False)
         row("extraction time [s]", f"{times['planes']:.1f}", f"{times['thesis']:.1f}", ratio=False)
+        self.fit_table()
+
+    def fit_table(self) -> None:
+        """Per family: the worst fitted-versus-measured disagreement of the written models."""
+        print()
+        print("fit against the measurement (what the IFC would hold), per family")
+        print(f"{'family':<20}{'method':<8}{'stairs':>7}{'template':>9}{'as meas.':>9}{'worst':>7}  worst value")
+        for m in METHODS:
+            for family, fits in sorted(self.fits[m].items()):
+                worst = [w for w, _ in fits if w is not None]
+                as_measured = sum(t == AS_MEASURED for _, t in fits)
+                w = max(worst, key=lambda r: r.ratio) if worst else None
+                ratio = f"{w.ratio:7.2f}" if w is not None else "    n/a"
+                what = "" if w is None else (w.text() if w.ratio > 0 else "every value equals the measured one")
+                print(f"{family:<20}{m:<8}{len(fits):>7}{len(fits) - as_measured:>9}{as_measured:>9}{ratio}  {what}")
 
 
 def main(argv=None) -> int:
@@ -194,6 +264,7 @@ def main(argv=None) -> int:
                     help="extract from the simulator's labels, a classifier's, or both (default truth)")
     ap.add_argument("--model", default=None, help="classifier model file for --labels model/both (default: the packaged model)")
     ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
+    ap.add_argument("--no-stacked", action="store_true", help="leave out the two-storey stairwells")
     args = ap.parse_args(argv)
 
     sources = ("truth", "model") if args.labels == "both" else (args.labels,)
@@ -224,6 +295,8 @@ def main(argv=None) -> int:
         what = ("ground-truth labels" if src == "truth"
                 else f"classifier labels ({args.model or 'packaged model'}, {tally.label_time:.0f} s)")
         tally.table(f"{scene_line}\nlabels: {what}")
+    if not args.no_stacked:
+        stacked_table(args.quick, args.n_points, args.noise, args.mode)
     return 0
 
 

@@ -601,6 +601,7 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
         "RiserSum": f.createIfcLengthMeasure(_f(sum(fl.risers * fl.riser_height for fl in m.flights))),
         **{f"FlightAngle{a}To{c}": f.createIfcPlaneAngleMeasure(_f(flight_angle(m, a - 1, c - 1)))
            for a, c in flight_angle_pairs(m, tpl) if 0 < a <= len(m.flights) and 0 < c <= len(m.flights)},
+        "FitWarnings": "; ".join(m.warnings) or None,
     })
     if m.measured is not None:
         p = m.measured
