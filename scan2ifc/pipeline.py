@@ -39,7 +39,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .atomic import staged
+from .atomic import staged, staged_file
 from .errors import NoStairFound, ParameterError, ReadError
 from .io.units import UNIT_SCALE, convert_units, unit_hint  # noqa: F401  (re-exported: the units section moved to io)
 from .types import PointCloud, StairModel, StairParameters
@@ -387,7 +387,7 @@ def run_pipeline(
             from .export.bcf import export_bcf
             from .ifc.locate import stair_targets
 
-            targets = merged.targets if into is not None else stair_targets(output)
+            targets = merged.targets if into is not None else stair_targets(staged_file(output))
             export_bcf(bcf, output, list(zip(targets, checks)))
             outputs["bcf"] = str(bcf)
         if json_path is not None:

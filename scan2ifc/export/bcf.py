@@ -51,7 +51,7 @@ from bcf.v2.visinfo import (
 from bcf.xml_parser import XmlParserSerializer
 from xsdata.models.datatype import XmlDateTime
 
-from ..atomic import atomic_path
+from ..atomic import atomic_path, staged_file
 from ..errors import ParameterError, WriteError
 
 #: namespace of every id this module derives (topics, viewpoints, the project)
@@ -245,9 +245,10 @@ def export_bcf(path: str | os.PathLike, ifc_path: str | os.PathLike,
     from ..ifc.locate import element_boxes, project_global_id
 
     issues = bcf_issues(checks)
-    boxes = element_boxes(ifc_path, [i.element for i in issues]) if issues else {}
+    now = staged_file(ifc_path)  # the IFC of this run may still wait under its temporary name
+    boxes = element_boxes(now, [i.element for i in issues]) if issues else {}
     return write_bcf(path, issues, boxes=boxes, project_name=project_name or Path(ifc_path).stem,
-                     model_file=Path(ifc_path).name, project_guid=project_global_id(ifc_path))
+                     model_file=Path(ifc_path).name, project_guid=project_global_id(now))
 
 
 def export_check_bcf(path: str | os.PathLike, ifc_path: str | os.PathLike, stair_checks: Sequence[object]) -> int:
