@@ -146,7 +146,7 @@ def _auto_scale(source, read_options) -> float:
 
     LAS headers state the bounds; other formats cost one extra pass over the coordinates.
     """
-    from .pipeline import UNIT_SCALE, convert_units
+    from .io.units import UNIT_SCALE, convert_units
 
     lo = hi = None
     if not isinstance(source, PointCloud):

@@ -149,7 +149,7 @@ def info(path, sample_size: int = 200_000, seed: int = 0, **opts) -> CloudInfo:
     ReadError
         As :func:`scan2ifc.io.read`, including a file with no (valid) points.
     """
-    from . import stream
+    from .core import stream
     from ..errors import ReadError
 
     s = stream(path, **opts)

@@ -31,6 +31,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..types import Flight, FlightModel, Measured, StairModel, StairParameters
+from .codes import CodeSet, load_code
+from .registry import CHECKS
 from .result import Limit, RuleResult, verdict
 
 
@@ -583,8 +585,8 @@ def check_attributes_agree(view: StairView, rule, *, code: str, coverage: float)
     return out
 
 
-#: check name (the ``check`` key of a code file) -> rule function
-CHECKS: dict[str, Callable[..., list[RuleResult]]] = {
+#: check name (the ``check`` key of a code file) -> rule function, in the registry the code files read
+CHECKS.update({
     "riser_height": check_riser_height,
     "going": check_going,
     "width": check_width,
@@ -605,7 +607,7 @@ CHECKS: dict[str, Callable[..., list[RuleResult]]] = {
     "landing_width": check_landing_width,
     "flights_meet_landings": check_flights_meet_landings,
     "attributes_agree": check_attributes_agree,
-}
+})
 
 DEFAULT_CODES = ("neufert", "din18065-general")
 
@@ -641,7 +643,6 @@ def check_rules(stair, codes: Sequence = DEFAULT_CODES, *, coverage: float = 2.0
     ['pass']
     """
     from ..errors import check_param
-    from .codes import CodeSet, load_code
 
     check_param(isinstance(coverage, (int, float)) and coverage >= 0, "coverage", "check_rules",
                 "a float in [0, inf)", coverage)

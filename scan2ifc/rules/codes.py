@@ -7,7 +7,7 @@ Each file is JSON::
                 "min": 0.14, "max": 0.19, "unit": "m",
                 "clause": "DIN 18065:2020-08, Table 1, ..."}, ...]}
 
-``check`` names the rule function in :data:`scan2ifc.rules.checks.CHECKS`; ``min``,
+``check`` names the rule function in :data:`scan2ifc.rules.registry.CHECKS`; ``min``,
 ``max`` and ``ideal`` form its :class:`~scan2ifc.rules.result.Limit` (lengths in
 metres, angles in degrees, counts unitless); any other key is passed to the
 rule function as a keyword argument (``offset`` of the tread count, ...).
@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Mapping
 
 from ..errors import ReadError
+from .registry import CHECKS
 from .result import Limit
 
 CODES_DIR = Path(__file__).resolve().parent.parent / "templates" / "codes"
@@ -80,8 +81,6 @@ def load_code(code: str | os.PathLike) -> CodeSet:
 
 @lru_cache(maxsize=64)
 def _load(path: str) -> CodeSet:
-    from .checks import CHECKS
-
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
