@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_stairs_scenes import make_scene
+from helpers.stair_scenes import make_scene
 
 from scan2ifc.cli import main
 from scan2ifc.constants import Label

@@ -1,17 +1,19 @@
-"""Stair parameter extraction against the analytic scenes of test_stairs_scenes."""
+"""Stair parameter extraction against the analytic scenes of tests/helpers/stair_scenes.py."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
 import numpy as np
 import pytest
-from test_stairs_scenes import make_scene
+from helpers.stair_scenes import make_scene
 
 from scan2ifc.constants import Label
 from scan2ifc.errors import ExtractionError
-from scan2ifc.stairs import classify_stair, extract_stair, extract_stairs
+from scan2ifc.stairs import classify_stair, extract_stair, extract_stairs, ifc_stair_type
+from scan2ifc.stairs.measure import ExtractionSettings
 from scan2ifc.types import PointCloud, stair_parameters_from_dict, to_dict
 
 
@@ -145,23 +147,47 @@ def test_thesis_baseline_runs_side_by_side():
     assert abs(np.dot(f.direction, truth.flights[0].direction) - 1.0) < 1e-9
 
 
-def test_classify_stair_types_from_flight_directions():
-    def fl(d, start=(0, 0, 0), end=(1, 0, 1)):
-        from scan2ifc.types import Flight, Measured
+def _fl(d, start=(0, 0, 0), end=(1, 0, 1)):
+    from scan2ifc.types import Flight, Measured
 
-        return Flight(2, 1, (0.17, 0.17), (0.28,), Measured(0.17), Measured(0.28), Measured(1.0), d, start, end)
+    return Flight(2, 1, (0.17, 0.17), (0.28,), Measured(0.17), Measured(0.28), Measured(1.0), d, start, end)
+
+
+def test_ifc_stair_types_from_flight_directions():
+    fl = _fl
 
     e, n, w, s = (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)
-    assert classify_stair([fl(e)]) == ("STRAIGHT_RUN_STAIR", "none")
-    assert classify_stair([fl(e), fl(e)]) == ("TWO_STRAIGHT_RUN_STAIR", "none")
-    assert classify_stair([fl(e), fl(n)]) == ("QUARTER_TURN_STAIR", "left")
-    assert classify_stair([fl(e), fl(s)]) == ("QUARTER_TURN_STAIR", "right")
-    assert classify_stair([fl(e), fl(n), fl(w)]) == ("TWO_QUARTER_TURN_STAIR", "left")
-    assert classify_stair([fl(e), fl(s), fl(w), fl(n)]) == ("THREE_QUARTER_TURN_STAIR", "right")
+    assert ifc_stair_type([fl(e)]) == ("STRAIGHT_RUN_STAIR", "none")
+    assert ifc_stair_type([fl(e), fl(e)]) == ("TWO_STRAIGHT_RUN_STAIR", "none")
+    assert ifc_stair_type([fl(e), fl(n)]) == ("QUARTER_TURN_STAIR", "left")
+    assert ifc_stair_type([fl(e), fl(s)]) == ("QUARTER_TURN_STAIR", "right")
+    assert ifc_stair_type([fl(e), fl(n), fl(w)]) == ("TWO_QUARTER_TURN_STAIR", "left")
+    assert ifc_stair_type([fl(e), fl(s), fl(w), fl(n)]) == ("THREE_QUARTER_TURN_STAIR", "right")
     # a half turn's sense comes from where the next flight lies
     up = fl(e, (0, 0, 0), (2, 0, 1))
-    assert classify_stair([up, fl(w, (2, 1.2, 1), (0, 1.2, 2))]) == ("HALF_TURN_STAIR", "left")
-    assert classify_stair([up, fl(w, (2, -1.2, 1), (0, -1.2, 2))]) == ("HALF_TURN_STAIR", "right")
+    assert ifc_stair_type([up, fl(w, (2, 1.2, 1), (0, 1.2, 2))]) == ("HALF_TURN_STAIR", "left")
+    assert ifc_stair_type([up, fl(w, (2, -1.2, 1), (0, -1.2, 2))]) == ("HALF_TURN_STAIR", "right")
+
+
+def test_classify_stair_is_a_deprecated_name_of_ifc_stair_type():
+    flights = [_fl((1.0, 0.0)), _fl((0.0, -1.0))]
+    with pytest.warns(DeprecationWarning, match="ifc_stair_type"):
+        assert classify_stair(flights) == ifc_stair_type(flights) == ("QUARTER_TURN_STAIR", "right")
+
+
+def test_the_settings_are_the_keyword_arguments_of_both_entry_points():
+    import inspect
+
+    fields = {f.name: f.default for f in dataclasses.fields(ExtractionSettings)}
+    for func in (extract_stairs, extract_stair):
+        params = inspect.signature(func).parameters
+        assert {k: params[k].default for k in fields} == fields
+        assert all(params[k].kind is inspect.Parameter.KEYWORD_ONLY for k in fields)
+    cloud, _ = make_scene("straight", risers=(5,))
+    with pytest.raises(TypeError, match="extract_stairs.*min_rizer"):
+        extract_stairs(cloud, min_rizer=0.1)
+    # a setting changes what is measured: a higher least riser than the scene's finds no stair
+    assert extract_stairs(cloud, min_riser=0.2, max_riser=0.3) == []
 
 
 def _with_blob(cloud, blob_xyz, label=Label.STAIR):

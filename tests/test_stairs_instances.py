@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_stairs_scenes import make_scene
+from helpers.stair_scenes import make_scene
 
 from scan2ifc.constants import Label
 from scan2ifc.stairs import extract_stairs, find_stair_instances, k_distance_eps

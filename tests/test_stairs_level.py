@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from test_stairs_scenes import make_scene
+from helpers.stair_scenes import make_scene
 
 from scan2ifc.stairs import estimate_up, extract_stairs, level_cloud
 from scan2ifc.stairs.level import rotation_between

@@ -4,6 +4,7 @@ import numpy as np
 
 from scan2ifc.constants import Label
 from scan2ifc.stairs import extract_stairs
+from scan2ifc.stairs.measure.surfaces import run_into_structure
 from scan2ifc.synth import simulate
 from scan2ifc.types import stair_parameters_from_dict
 
@@ -36,19 +37,17 @@ def test_width_ignores_wall_labelled_stair():
 
 
 def test_a_tread_running_into_a_wall_keeps_its_rim_a_tread_short_of_it_does_not():
-    from scan2ifc.stairs.extract import _run_into_structure
-
     rng = np.random.default_rng(0)
     wall = 1.0 + rng.normal(0, 0.002, 200)  # the wall's own points at the tread's level
     # flush: tread points right up to the wall; the last 5 mm have the wall over them
     tread = rng.uniform(0.0, 1.0, 3000)
     t = np.r_[tread, wall]
     keep = np.r_[tread < 0.995, np.zeros(len(wall), bool)]
-    out = _run_into_structure(t, keep)
+    out = run_into_structure(t, keep)
     assert abs(t[out].max() - 1.0) < 0.003  # to the wall's face, not 5 mm short, not into the wall
     assert out[: len(tread)][tread < 0.995].all()
     # a 3 cm gap to the wall: the wall's points stay out
     tread = rng.uniform(0.0, 0.97, 3000)
     t = np.r_[tread, wall]
     keep = np.r_[np.ones(len(tread), bool), np.zeros(len(wall), bool)]
-    assert np.array_equal(_run_into_structure(t, keep), keep)
+    assert np.array_equal(run_into_structure(t, keep), keep)

@@ -7,6 +7,7 @@ the parametric templates and their fit).
 >>> stairs[0].flights[0].riser_heights                  # doctest: +SKIP
 """
 
-from .extract import classify_stair, extract_stair, extract_stairs, write_stair_parameters  # noqa: F401
+from .extract import extract_stair, extract_stairs, write_stair_parameters  # noqa: F401
 from .instances import find_stair_instances, k_distance_eps  # noqa: F401
 from .level import estimate_up, level_cloud  # noqa: F401
+from .stair_type import classify_stair, ifc_stair_type  # noqa: F401

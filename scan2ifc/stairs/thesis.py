@@ -51,6 +51,7 @@ from ..constants import Label
 from ..errors import ExtractionError
 from ..types import Flight, Landing, Measured, PointCloud, StairParameters
 from .geometry import cell_keys
+from .stair_type import ifc_stair_type
 
 
 def _grid_max_z(xy: np.ndarray, z: np.ndarray, cell: float):
@@ -216,9 +217,7 @@ def extract_stair_thesis(
                 flight_above=k + 1,
             )
         )
-    from .extract import classify_stair
-
-    stair_type, turn = classify_stair(flights, landings)
+    stair_type, turn = ifc_stair_type(flights, landings)
     return StairParameters(
         flights=tuple(flights),
         landings=tuple(landings),
