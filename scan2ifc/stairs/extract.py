@@ -37,6 +37,12 @@ treads and measured again; a chain counts only when treads were seen on at
 least half its steps and its risers are regular.
 
 Method ``"thesis"``: the thesis's own algorithm (see :mod:`.thesis`).
+
+This module is the public entry (:func:`extract_stairs`, :func:`extract_stair`,
+:func:`write_stair_parameters`); each step above is a module of
+:mod:`scan2ifc.stairs.measure` (its docstring lists them and the data between
+them), and every setting is a field of
+:class:`~scan2ifc.stairs.measure.settings.ExtractionSettings`.
 """
 
 from __future__ import annotations

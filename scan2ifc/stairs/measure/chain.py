@@ -21,6 +21,8 @@ log = logging.getLogger(__name__)
 
 #: a node weighs its area against this share of the 3rd-quartile tread area
 REF_AREA_SHARE = 0.5
+#: ...the tread area of this quantile
+REF_AREA_QUANTILE = 0.75
 #: each riser skipped over a missing tread costs this much of a node's weight
 SKIP_COST = 0.05
 #: a step's misfit to whole risers beyond this share of a riser is free (a floor finish)...
@@ -39,6 +41,18 @@ END_FACE_ON = 0.012
 END_RISER_TOLERANCE = 0.25
 #: how far past an end face a wall or post beside it would go on (metres)
 END_FACE_BEYOND = (0.02, 0.25)
+#: an end face's points lie at least this far beyond the patch's elevation (metres)...
+END_CLEARANCE = 0.01
+#: ...its own points within this beyond its vertical ones' elevation band (metres)
+END_FACE_MARGIN = 0.03
+#: the end of the face: these quantiles of its points' elevations (below, above)
+END_QUANTILES = (0.01, 0.99)
+#: a wall or post beside the end has this share of the face's points beyond it
+END_GOES_ON = 0.3
+#: the face's edge: its points within this of its end (metres)
+END_EDGE = 0.02
+#: an end face's elevation is known to this at best (metres)
+MIN_END_SIGMA = 0.003
 #: the patches of a chain's points are padded by this, below them more (metres)
 CHAIN_PAD, CHAIN_PAD_BELOW = 0.05, 0.3
 
@@ -54,7 +68,7 @@ def _weights(ps: PatchSet, active: list[int]) -> dict[int, float]:
     """Each node's weight: its area against a well-seen tread's (clutter and stray
     strips weigh little, so the chain prefers real treads to more nodes)."""
     tread_areas = [ps[i].area for i in active if ps.kind(ps[i]) == "tread" and ps[i].support >= WELL_SEEN]
-    ref_area = REF_AREA_SHARE * float(np.quantile(tread_areas, 0.75)) if tread_areas else 1.0
+    ref_area = REF_AREA_SHARE * float(np.quantile(tread_areas, REF_AREA_QUANTILE)) if tread_areas else 1.0
     # (a floor-labelled scrap weighs by its area too: at full weight it would
     # pull the chain off the tread it lies on)
     return {i: (1.0 if ps.kind(ps[i]) != "tread" and not ps.small_floor(ps[i]) else min(1.0, ps[i].area / ref_area))
@@ -155,7 +169,7 @@ def _end_face_points(scene: Scene, p: Patch, below: bool, h_ref: float, settings
     z = scene.pts[:, 2]
     vert = scene.vertical & ~scene.is_floor
     reach = END_FACE_REACH_RISERS * h_ref
-    lo, hi = (p.elevation - reach, p.elevation - 0.01) if below else (p.elevation + 0.01, p.elevation + reach)
+    lo, hi = (p.elevation - reach, p.elevation - END_CLEARANCE) if below else (p.elevation + END_CLEARANCE, p.elevation + reach)
     cand = np.flatnonzero(vert & (z > lo) & (z < hi))
     if len(cand) < settings.riser_min_points or p.support == 0:
         log.debug("end face %s %.3f: %d candidates", below, p.elevation, len(cand))
@@ -168,10 +182,10 @@ def _end_face_points(scene: Scene, p: Patch, below: bool, h_ref: float, settings
         return None
     # the face's own points whatever their normals: normals lean off the
     # vertical in the last centimetres before an edge, positions do not
-    on = np.flatnonzero(~scene.is_floor & (z > lo - 0.03) & (z < hi + 0.03))
+    on = np.flatnonzero(~scene.is_floor & (z > lo - END_FACE_MARGIN) & (z < hi + END_FACE_MARGIN))
     d_on, _ = cKDTree(scene.pts[face, :2]).query(scene.pts[on, :2], distance_upper_bound=END_FACE_ON)
     ez = z[on[np.isfinite(d_on)]]
-    ez = ez[(ez < p.elevation - 0.01) if below else (ez > p.elevation + 0.01)]
+    ez = ez[(ez < p.elevation - END_CLEARANCE) if below else (ez > p.elevation + END_CLEARANCE)]
     return face, ez, tree
 
 
@@ -190,7 +204,7 @@ def end_face(scene: Scene, p: Patch, below: bool, h_ref: float, settings: Extrac
     face, ez, tree = found
     z = scene.pts[:, 2]
     vert = scene.vertical & ~scene.is_floor
-    end = float(np.quantile(ez, 0.01 if below else 0.99))
+    end = float(np.quantile(ez, END_QUANTILES[0] if below else END_QUANTILES[1]))
     rise = abs(end - p.elevation)
     # one riser of this stair (a first or last riser differs from the rest by a
     # floor finish at most: a few centimetres)
@@ -208,11 +222,11 @@ def end_face(scene: Scene, p: Patch, below: bool, h_ref: float, settings: Extrac
     cand2 = np.flatnonzero(vert & (z > blo) & (z < bhi))
     if len(cand2):
         d2, _ = tree.query(scene.pts[cand2, :2], distance_upper_bound=END_FACE_REACH)
-        if np.isfinite(d2).sum() > 0.3 * len(face):
+        if np.isfinite(d2).sum() > END_GOES_ON * len(face):
             log.debug("end face %s %.3f: goes on", below, p.elevation)
             return None
-    edge = ez[(ez < end + 0.02) if below else (ez > end - 0.02)]
-    unc = max(float(np.std(edge)) / math.sqrt(max(len(edge), 1)), 0.003)
+    edge = ez[(ez < end + END_EDGE) if below else (ez > end - END_EDGE)]
+    unc = max(float(np.std(edge)) / math.sqrt(max(len(edge), 1)), MIN_END_SIGMA)
     return end, unc, scene.pts[face, :2].mean(axis=0)
 
 

@@ -27,7 +27,9 @@ MIN_TREAD_LENGTH = 0.4
 UNDER_GAP_MIN, UNDER_GAP_MAX = 0.015, 0.35
 #: ...and over more than this share of its plan cells makes it an underside
 UNDER_COVER = 0.5
-#: coplanar patches closer than this in plan (metres) are one surface
+#: coplanar patches lie within this many level half-bands of each other...
+MERGE_BANDS = 1.5
+#: ...and closer than this in plan (metres) are one surface
 MERGE_GAP = 0.3
 #: quantile of the treads' depths that is the depth of a well-seen tread
 TREAD_DEPTH_QUANTILE = 0.9
@@ -166,7 +168,7 @@ def merge_coplanar(pts: np.ndarray, patches: list[Patch], settings: ExtractionSe
             i = parent[i]
         return i
 
-    band = 1.5 * settings.level_band
+    band = MERGE_BANDS * settings.level_band
     for i in range(n):
         for j in range(i + 1, n):
             a, b = patches[i], patches[j]

@@ -30,6 +30,8 @@ FLOOR_REACH_VOXEL = 0.05
 VERTICAL_NORMAL_Z = 0.35
 #: thickness of the elevation layers the scan about the stair is sorted into (metres)
 LAYER = 0.01
+#: the queries reach this many plan cells and this far (metres) beyond the stair's points
+BAND_PAD_CELLS, BAND_PAD = 2.0, 0.05
 #: how far below the stair's points and above them the walking-surface queries reach (metres)
 BAND_BELOW, BAND_ABOVE = 0.05, 0.35
 
@@ -102,7 +104,7 @@ class Scene:
         """The scan about the stair by elevation layers (built on first use)."""
         # the queries reach a plan cell beyond the stair's points and 0.3 m
         # above its top (walking surfaces, what stands above a point)
-        pad = 2.0 * self.cell + 0.05
+        pad = BAND_PAD_CELLS * self.cell + BAND_PAD
         lo = self.pts.min(axis=0) + self.origin - [pad, pad, BAND_BELOW]
         hi = self.pts.max(axis=0) + self.origin + [pad, pad, BAND_ABOVE]
         xyz = self.cloud.xyz

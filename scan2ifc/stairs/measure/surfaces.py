@@ -22,6 +22,8 @@ HEADROOM = (0.03, 0.3)
 ACROSS, ALONG = 0.005, 0.03
 #: a structure is at least this many points in the box
 MIN_OVER = 4
+#: the side edges of the points across the run, for the strips judged: these quantiles
+SIDE_QUANTILES = (0.02, 0.98)
 #: only the outer strips of this width across the run are judged (metres)
 RIM = 0.15
 #: a surface's edge that stops within this of the structure beyond it runs into it (metres)
@@ -101,7 +103,7 @@ def free_above(scene: Scene, q: np.ndarray, z_ref: float, d: np.ndarray | None =
     lo, hi = headroom
     half = 0.5 * (hi - lo)
     t = q @ n
-    t_lo, t_hi = np.quantile(t, [0.02, 0.98])
+    t_lo, t_hi = np.quantile(t, list(SIDE_QUANTILES))
     outer = np.flatnonzero((t < t_lo + rim) | (t > t_hi - rim))
     xyz, _ = scene.band.between(z_ref + lo, z_ref + hi)
     q_lo, q_hi = q.min(axis=0) - along - across, q.max(axis=0) + along + across
