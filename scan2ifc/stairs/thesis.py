@@ -47,7 +47,6 @@ import math
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.signal import find_peaks
 
 from ..constants import Label
 from ..errors import ExtractionError
@@ -150,6 +149,9 @@ def _step_groups(zc: np.ndarray, group_gap: float, min_group_cells: int, min_sha
     """The step levels: the peaks of the histogram of cell elevations (the most
     frequent z values); each cell joins the nearest peak within half the gap.
     Each group is the cells of one level, bottom to top."""
+    # (imported here: scipy.signal costs some 35 MB and 360 modules, and only this baseline needs it)
+    from scipy.signal import find_peaks
+
     lo = zc.min() - LEVEL_BIN
     hist = np.bincount(((zc - lo) / LEVEL_BIN).astype(int)).astype(float)
     peaks, _ = find_peaks(gaussian_filter1d(hist, LEVEL_SMOOTH), height=min_group_cells,

@@ -85,7 +85,7 @@ def longest_chain(ps: PatchSet, settings: ExtractionSettings, active: list[int],
     The 15 % leave first and last risers that differ by a floor finish free.
     """
     s = settings
-    P = ps
+    P = ps.patches
     weight = _weights(ps, active)
     max_dz = s.max_riser * (s.max_missing + 1)
     order = sorted(active, key=lambda i: P[i].elevation)
@@ -129,7 +129,7 @@ def regular(ps: PatchSet, path: list[int], settings: ExtractionSettings) -> list
     whole risers, so a patch closer than 0.6 riser to its neighbour (a
     stringer top, a soffit, a shelf, a scrap of ceiling taken for floor) is
     the one of the two that fits the grid of whole risers worse."""
-    P = ps
+    P = ps.patches
     path = list(path)
     for _ in range(len(path)):
         z = np.array([P[i].elevation for i in path])
@@ -232,7 +232,7 @@ def end_face(scene: Scene, p: Patch, below: bool, h_ref: float, settings: Extrac
 
 def close_ends(scene: Scene, ps: PatchSet, path: list[int], settings: ExtractionSettings) -> list[int]:
     """Add the storey levels beyond the chain's ends that only riser faces show (see :func:`end_face`)."""
-    P = ps
+    P = ps.patches
     # only among labelled stair points: in a whole unlabelled frame the vertical
     # points beyond a chain's end are walls and clutter as often as a riser
     if len(path) < 3 or scene.strict:

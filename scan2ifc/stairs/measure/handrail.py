@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.signal import find_peaks
 
 from ...types import Flight, Measured
 from ..geometry import spread_uncertainty
@@ -35,6 +34,10 @@ def _rail_centre(h: np.ndarray) -> float:
     (balusters spread evenly below it, the next flight's rail passes at other
     heights); a scanner sees its top face, and from below its bottom face too:
     the centre line is between the two, else half a typical rail under the top."""
+    # (imported here: scipy.signal costs some 35 MB and 360 modules, and only a
+    # railing seen over a flight needs it)
+    from scipy.signal import find_peaks
+
     edges = np.arange(RAIL_HEIGHTS[0], RAIL_HEIGHTS[1] + RAIL_BIN, RAIL_BIN)
     dens = gaussian_filter1d(np.histogram(h, bins=edges)[0].astype(float), RAIL_SMOOTH)
     k = int(np.argmax(dens))
