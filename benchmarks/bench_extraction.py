@@ -35,8 +35,8 @@ from collections import defaultdict
 
 import numpy as np
 
+from scan2ifc.design.fit import AS_MEASURED, compare_with_measurement, fit_template
 from scan2ifc.stairs import extract_stairs
-from scan2ifc.stairs.fit import AS_MEASURED, compare_with_measurement, fit_template
 from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
 from scan2ifc.synth import simulate
 from scan2ifc.types import stair_parameters_from_dict

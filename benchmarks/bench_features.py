@@ -62,9 +62,9 @@ if hasattr(os, "sched_setaffinity"):
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from scan2ifc.classify.apply import load_default_model, model_feature_config  # noqa: E402
 from scan2ifc.features import ALL_FEATURES, compute_features, compute_voxel_features  # noqa: E402
 from scan2ifc.features.compute import spatial_order  # noqa: E402
-from scan2ifc.classify.apply import load_default_model, model_feature_config  # noqa: E402
 from scan2ifc.types import PointCloud  # noqa: E402
 
 #: the descriptors pgeof's compute_features also returns (its length, surface,

@@ -151,7 +151,7 @@ def stacked_rows(n_points, noise, seed, tmp):
 
 
 def _worst(model) -> str:
-    from scan2ifc.stairs.fit import compare_with_measurement
+    from scan2ifc.design.fit import compare_with_measurement
 
     w = compare_with_measurement(model).worst
     return "n/a" if w is None else f"{w.ratio:.2f}"

@@ -29,8 +29,8 @@ def main() -> None:
     ap.add_argument("--type", default="half_turn")
     args = ap.parse_args()
 
+    from scan2ifc.design.fit import fit_template
     from scan2ifc.report import render_report
-    from scan2ifc.stairs.fit import fit_template
     from scan2ifc.synth import simulate
 
     t0 = time.perf_counter()

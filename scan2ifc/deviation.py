@@ -39,15 +39,16 @@ Example
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numba as nb
 import numpy as np
 
 from .constants import Label
+from .design.templates import left_of, winder_geometry
 from .errors import check_param
-from .stairs.templates import left_of, winder_geometry
 from .types import FlightModel, StairModel
 
 #: element kinds; the walking surfaces are those the headline figures sum up

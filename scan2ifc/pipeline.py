@@ -33,9 +33,10 @@ import os
 import resource
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "classify": ("scan2ifc.classify", "classify_cloud"),
     "extract": ("scan2ifc.stairs", "extract_stairs"),
     "storeys": ("scan2ifc.stairs.storeys", "split_at_storeys"),
-    "fit": ("scan2ifc.stairs.fit", "fit_template"),
+    "fit": ("scan2ifc.design.fit", "fit_template"),
     "check": ("scan2ifc.rules", "check_rules"),
     "ifc": ("scan2ifc.ifc", "write_ifc"),
     "tile": ("scan2ifc.tiling", "classify_tiled"),
@@ -542,7 +543,7 @@ def _warn_implausible(stairs, source):
 
 def _agreement_dict(model) -> dict:
     """The worst fitted-versus-measured row of a model, as plain data."""
-    from .stairs.fit import compare_with_measurement
+    from .design.fit import compare_with_measurement
 
     worst = compare_with_measurement(model).worst
     if worst is None:
@@ -602,7 +603,7 @@ def summary_lines(result: PipelineResult) -> list[str]:
     The numbers are the ones written (the IFC, the sheet, the JSON models); the
     measured value stands beside one wherever the two differ at the shown precision.
     """
-    from .stairs.fit import compare_with_measurement
+    from .design.fit import compare_with_measurement
 
     lines = [f"{result.source}: {result.point_count:,} points, {len(result.stairs)} staircase(s)"]
     fit_checks = result.fit_checks or ((),) * len(result.models)

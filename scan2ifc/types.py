@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -102,7 +103,7 @@ class PointCloud:
         """Coordinates relative to :attr:`offset`, as ``dtype`` (float32 by default)."""
         return (self.xyz - self.offset).astype(dtype, copy=False)
 
-    def select(self, index) -> "PointCloud":
+    def select(self, index) -> PointCloud:
         """A new cloud with the points picked by a boolean mask or an index array."""
         return PointCloud(
             self.xyz[index],
@@ -111,13 +112,13 @@ class PointCloud:
             self.source,
         )
 
-    def with_attributes(self, **attributes) -> "PointCloud":
+    def with_attributes(self, **attributes) -> PointCloud:
         """A new cloud with attributes added or replaced."""
         attrs = dict(self.attributes)
         attrs.update(attributes)
         return PointCloud(self.xyz, attrs, self.offset, self.source)
 
-    def with_xyz(self, xyz: np.ndarray) -> "PointCloud":
+    def with_xyz(self, xyz: np.ndarray) -> PointCloud:
         return PointCloud(xyz, self.attributes, self.offset, self.source)
 
 

@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 
 import pytest
-
 from conftest import shared_file
+
 from scan2ifc.cli import main
 from scan2ifc.errors import ReadError
 from scan2ifc.rules import check_rules
@@ -321,7 +321,7 @@ def test_revit_feet_attributes_and_missing_psets(tmp_path):
     assert len(bad) == 2 and all("exporter wrote feet" in r.message for r in bad)
     # no property sets at all: the geometry decides
     for el in (flight, model.by_type("IfcStair")[0]):
-        for name, props in ue.get_psets(el).items():
+        for _name, props in ue.get_psets(el).items():
             ifcopenshell.api.pset.remove_pset(model, product=el, pset=model.by_id(props["id"]))
     bare = tmp_path / "bare.ifc"
     model.write(str(bare))

@@ -89,7 +89,7 @@ def test_tampered_model_is_refused(tmp_path):
     path = PointClassifier(n_estimators=3).fit(ft, y).save(tmp_path / "m.npz")
     with np.load(path) as z:
         thr = z["threshold"].copy()
-        header = z["header"].tobytes()
+        z["header"].tobytes()
     thr[0] += 1.0
     bad = _rewrite(path, tmp_path / "edited.npz", threshold=thr)
     with pytest.raises(ModelError, match="checksum mismatch"):

@@ -206,8 +206,8 @@ def _simulated_straight(seed=3):
 
 
 def _fit(cloud, labels):
+    from scan2ifc.design.fit import fit_template
     from scan2ifc.stairs import extract_stairs
-    from scan2ifc.stairs.fit import fit_template
 
     (stair,) = extract_stairs(cloud, labels)
     return fit_template(stair, None)

@@ -180,8 +180,8 @@ def test_every_command_checks_its_output_location(tmp_path, scan, capsys, argv_o
 
 # --------------------------------------------------------------------------- readers refuse what is incomplete
 def _ifc_bytes(tmp_path) -> bytes:
+    from scan2ifc.design.templates import load_template
     from scan2ifc.ifc import write_ifc
-    from scan2ifc.stairs.templates import load_template
 
     path = tmp_path / "whole.ifc"
     write_ifc([load_template("HALF_TURN_STAIR_LEFT").build()], path)
@@ -413,7 +413,7 @@ def test_a_full_disk_under_ifcopenshell_names_the_path(tmp_path):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         from scan2ifc.errors import WriteError
         from scan2ifc.ifc import write_ifc
-        from scan2ifc.stairs.templates import load_template
+        from scan2ifc.design.templates import load_template
         model = load_template("HALF_TURN_STAIR_LEFT").build()
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
         try:
@@ -537,7 +537,7 @@ def test_a_folder_without_write_permission_is_refused_before_any_work(tmp_path, 
 
 
 def test_truncated_json_inputs_are_refused(tmp_path, capsys):
-    from scan2ifc.stairs.templates import load_template
+    from scan2ifc.design.templates import load_template
     from scan2ifc.types import to_dict
 
     doc = json.dumps({"stairs": [to_dict(load_template("HALF_TURN_STAIR_LEFT").build())]})

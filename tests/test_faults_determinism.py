@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from scan2ifc.cli import main
+from scan2ifc.design.templates import load_template
 from scan2ifc.export import export_dynamo, export_excel
-from scan2ifc.stairs.templates import load_template
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from scan2ifc import pipeline
-from scan2ifc.stairs.fit import fit_template
+from scan2ifc.design.fit import fit_template
 from scan2ifc.types import Flight, Landing, Measured, StairParameters
 
 
@@ -149,10 +149,10 @@ def test_summary_json_sheet_and_ifc_carry_the_same_numbers(tmp_path):
 
 def test_the_pipeline_cuts_a_stair_at_the_floors_beside_its_stairwell():
     import numpy as np
+    from test_fit_fallback import _stacked
 
     from scan2ifc.constants import Label
     from scan2ifc.types import PointCloud
-    from test_fit_fallback import _stacked
 
     p, levels = _stacked()
     rng = np.random.default_rng(1)

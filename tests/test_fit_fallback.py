@@ -9,10 +9,10 @@ import json
 import numpy as np
 import pytest
 
+from scan2ifc.design.fit import compare_with_measurement, fit_template
+from scan2ifc.design.templates import TEMPLATE_DIR, load_template, load_templates
 from scan2ifc.errors import ParameterError, ReadError
-from scan2ifc.stairs.fit import compare_with_measurement, fit_template
 from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
-from scan2ifc.stairs.templates import TEMPLATE_DIR, load_template, load_templates
 from scan2ifc.types import Flight, Landing, Measured, StairParameters
 
 

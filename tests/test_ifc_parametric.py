@@ -6,8 +6,6 @@ import json
 import math
 from pathlib import Path
 
-import pytest
-
 import ifcopenshell
 import ifcopenshell.api.constraint
 import ifcopenshell.api.pset
@@ -15,14 +13,15 @@ import ifcopenshell.api.type
 import ifcopenshell.util.constraint
 import ifcopenshell.util.element as ue
 import ifcopenshell.validate
-
+import pytest
 from conftest import shared_file
+
 from scan2ifc.cli import main
+from scan2ifc.design.templates import load_templates
 from scan2ifc.ifc import build_ifc, write_ifc
 from scan2ifc.ifc.constraints import read_metrics
 from scan2ifc.rules import check_rules, results_to_rows
 from scan2ifc.rules.files import check_file
-from scan2ifc.stairs.templates import load_templates
 from scan2ifc.types import Flight, Measured, StairParameters
 
 REPO = Path(__file__).resolve().parents[1]

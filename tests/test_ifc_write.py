@@ -5,20 +5,19 @@ from __future__ import annotations
 import math
 from collections import Counter
 
-import numpy as np
-import pytest
-
 import ifcopenshell
 import ifcopenshell.geom
 import ifcopenshell.guid
 import ifcopenshell.util.element
 import ifcopenshell.util.placement
 import ifcopenshell.validate
+import numpy as np
+import pytest
 
+from scan2ifc.design.fit import fit_template
+from scan2ifc.design.templates import load_templates
 from scan2ifc.errors import ParameterError, WriteError
 from scan2ifc.ifc import build_ifc, write_ifc
-from scan2ifc.stairs.fit import fit_template
-from scan2ifc.stairs.templates import load_templates
 from scan2ifc.types import Flight, Measured, StairParameters
 
 TEMPLATES = load_templates()

@@ -107,8 +107,9 @@ def test_over_the_memory_budget(tmp_path, capsys):
     with pytest.raises(ReadError, match=r"big\.ply: reading its 100,000 points needs about 2\.4 MB, over the memory budget of 1\.0 MB"):
         io.read(p, max_memory_bytes=1_000_000)
     # the CLI option, through a command that reads (info streams and has no budget to exceed)
-    from scan2ifc.io.options import add_read_arguments, read_kwargs
     import argparse
+
+    from scan2ifc.io.options import add_read_arguments, read_kwargs
 
     parser = argparse.ArgumentParser()
     add_read_arguments(parser)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import shared_file
+
 from scan2ifc import io
 from scan2ifc.errors import ReadError
 

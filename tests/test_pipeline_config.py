@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import inspect
-import tomllib
 
 import numpy as np
 import pytest
+import tomllib
 
 from scan2ifc import pipeline
 from scan2ifc.cli import main

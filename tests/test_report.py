@@ -9,13 +9,11 @@ from html.parser import HTMLParser
 
 import numpy as np
 import pytest
+from test_export import CHECKS, three_flight_stair
 
 from scan2ifc.errors import ParameterError
-from scan2ifc.report import evaluate, render_report
-from scan2ifc.report import figures
+from scan2ifc.report import evaluate, figures, render_report
 from scan2ifc.types import Classification, PointCloud
-
-from test_export import CHECKS, three_flight_stair
 
 
 def sample_stair_points(stair, per_face=300, seed=0):

@@ -8,18 +8,16 @@ import re
 import shutil
 import subprocess
 import tempfile
-from pathlib import Path
 
 import numpy as np
 import pytest
+from test_deviation import half_turn_model
+from test_report import _Collect, _pngs, scene
 
 from scan2ifc.deviation import stair_deviations
 from scan2ifc.report import render_report
 from scan2ifc.report.view3d import DIV_ID, model_mesh
 from scan2ifc.types import PointCloud
-
-from test_deviation import half_turn_model, sample_model
-from test_report import _Collect, _pngs, scene
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
@@ -141,8 +139,8 @@ def test_3d_view_draws_in_a_headless_browser_with_no_console_error(big_report, t
 
 
 def test_every_template_gives_a_closed_mesh_and_points_on_its_treads_read_zero():
+    from scan2ifc.design.templates import load_templates
     from scan2ifc.deviation import signed_distance
-    from scan2ifc.stairs.templates import load_templates
 
     for name, template in sorted(load_templates().items()):
         model = template.build()

@@ -227,7 +227,7 @@ def test_treads_per_flight(tmp_path):
     assert only(check_rules(good, []), "model.treads")[0].status == "pass"
     assert only(check_rules(bad, []), "model.treads")[0].status == "fail"
     # a template that declares treads = risers (top tread built into the flight): a code file with offset 0
-    code = json.loads((load_code("model").path and open(load_code("model").path).read()))
+    code = json.loads(load_code("model").path and open(load_code("model").path).read())
     code["id"] = "mytemplate"
     for r in code["rules"]:
         if r["id"] == "treads":

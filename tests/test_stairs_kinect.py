@@ -11,8 +11,8 @@ goings, the first four risers being their four heights.
 from __future__ import annotations
 
 import numpy as np
-
 from conftest import shared_file
+
 from scan2ifc.io import read
 from scan2ifc.stairs import extract_stairs
 

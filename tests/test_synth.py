@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 from scan2ifc.constants import Label
-from scan2ifc.synth import (build_scene, read_truth, scan_mesh, schema_path, simulate, stairs_from_truth,
-                            write_truth)
+from scan2ifc.synth import build_scene, read_truth, scan_mesh, schema_path, simulate, stairs_from_truth, write_truth
 from scan2ifc.synth._mesh import MeshBuilder
 from scan2ifc.types import StairParameters
 
@@ -126,7 +125,7 @@ def test_truth_follows_the_flight_convention(kind):
     assert stair.flights[-1].end[2] == pytest.approx(stair.top_elevation.value)
     total = sum(sum(f.riser_heights) for f in stair.flights)
     assert total == pytest.approx(stair.total_rise, abs=1e-9)
-    for k, f in enumerate(stair.flights):
+    for _k, f in enumerate(stair.flights):
         assert 3 <= f.risers <= 18
         assert f.treads == f.risers - 1 == len(f.goings)
         assert len(f.riser_heights) == f.risers
@@ -140,7 +139,7 @@ def test_truth_follows_the_flight_convention(kind):
         assert np.linalg.norm(se[:2]) == pytest.approx(sum(f.goings))
         assert se[2] == pytest.approx(sum(f.riser_heights))
         np.testing.assert_allclose(se[:2] / np.linalg.norm(se[:2]), d, atol=1e-9)
-    for j, l in enumerate(stair.landings):
+    for _j, l in enumerate(stair.landings):
         below, above = stair.flights[l.flight_below], stair.flights[l.flight_above]
         assert l.elevation.value == pytest.approx(below.end[2]) == pytest.approx(above.start[2])
         poly = np.asarray(l.outline)

@@ -9,9 +9,8 @@ import zlib
 import numpy as np
 import pytest
 
-from scan2ifc.errors import ParameterError, ReadError
-from scan2ifc.stairs.fit import fit_template, measured_turns
-from scan2ifc.stairs.templates import (
+from scan2ifc.design.fit import fit_template, measured_turns
+from scan2ifc.design.templates import (
     TEMPLATE_DIR,
     StairTemplate,
     flight_end,
@@ -19,7 +18,8 @@ from scan2ifc.stairs.templates import (
     load_templates,
     winder_geometry,
 )
-from scan2ifc.types import Flight, Landing, Measured, StairModel, StairParameters, to_dict, stair_model_from_dict
+from scan2ifc.errors import ParameterError, ReadError
+from scan2ifc.types import Flight, Landing, Measured, StairModel, StairParameters, stair_model_from_dict, to_dict
 
 TEMPLATES = load_templates()
 NAMES = sorted(TEMPLATES)
@@ -138,7 +138,7 @@ def test_build_keeps_the_constraints(name):
     assert all(f.riser_height == pytest.approx(h, abs=1e-12) for f in m.flights)
     assert m.storey_elevations == pytest.approx((0.5, 3.8))
     # the walking line is continuous: each flight starts where the previous one (or its landing) leaves
-    for a, b, k in zip(m.flights, m.flights[1:], range(len(m.flights))):
+    for a, b, _k in zip(m.flights, m.flights[1:], range(len(m.flights))):
         assert b.start[2] == pytest.approx(a.start[2] + a.risers * a.riser_height, abs=1e-12)
     for lm in m.landings:
         fb, fa = m.flights[lm.flight_below], m.flights[lm.flight_above]

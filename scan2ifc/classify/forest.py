@@ -164,7 +164,7 @@ def _assemble(kind, parts, baseline, n_features) -> TreeEnsemble:
 
 def from_sklearn(est) -> TreeEnsemble:
     """Convert a fitted DecisionTree-, RandomForest- or HistGradientBoostingClassifier."""
-    from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier, ExtraTreesClassifier
+    from sklearn.ensemble import ExtraTreesClassifier, HistGradientBoostingClassifier, RandomForestClassifier
     from sklearn.tree import DecisionTreeClassifier
 
     parts = {k: [] for k in ("feature", "threshold", "left", "right", "leaf_values", "roots")}

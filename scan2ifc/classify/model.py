@@ -32,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..atomic import atomic_path
 from ..constants import Label
 from ..errors import ModelError, ParameterError, check_param
 from ..types import FeatureTable
-from .._version import __version__
 from . import forest
 
 log = logging.getLogger(__name__)
@@ -129,7 +129,7 @@ class PointClassifier:
         return {k: getattr(self, k) for k in ("estimator", "n_estimators", "max_depth", "min_samples_leaf",
                                                 "max_samples", "class_weight", "learning_rate", "random_state", "n_jobs")}
 
-    def set_params(self, **params) -> "PointClassifier":
+    def set_params(self, **params) -> PointClassifier:
         for k, v in params.items():
             if k not in self.get_params():
                 raise ParameterError(f"PointClassifier has no parameter {k!r}")
@@ -144,10 +144,12 @@ class PointClassifier:
         f = "PointClassifier"
         check_param(self.estimator in ESTIMATORS, "estimator", f, f"one of {ESTIMATORS}", self.estimator)
         check_param(isinstance(self.n_estimators, int) and self.n_estimators >= 1, "n_estimators", f, "an int in [1, inf)", self.n_estimators)
-        check_param(self.max_depth is None or (isinstance(self.max_depth, int) and self.max_depth >= 1), "max_depth", f, "None or an int in [1, inf)", self.max_depth)
+        check_param(self.max_depth is None or (isinstance(self.max_depth, int) and self.max_depth >= 1), "max_depth", f,
+                    "None or an int in [1, inf)", self.max_depth)
         check_param(isinstance(self.min_samples_leaf, int) and self.min_samples_leaf >= 1, "min_samples_leaf", f, "an int in [1, inf)", self.min_samples_leaf)
         check_param(self.class_weight in (None, "balanced"), "class_weight", f, "None or 'balanced'", self.class_weight)
-        check_param(self.max_samples is None or (isinstance(self.max_samples, float) and 0 < self.max_samples <= 1), "max_samples", f, "None or a float in (0, 1]", self.max_samples)
+        check_param(self.max_samples is None or (isinstance(self.max_samples, float) and 0 < self.max_samples <= 1),
+                    "max_samples", f, "None or a float in (0, 1]", self.max_samples)
         if self.estimator == "random_forest":
             from sklearn.ensemble import RandomForestClassifier
 
@@ -168,7 +170,7 @@ class PointClassifier:
                                               random_state=self.random_state)
 
     def fit(self, features: FeatureTable, labels, *, sample_weight=None, feature_config: dict | None = None,
-            label_map: dict | None = None, metadata: dict | None = None) -> "PointClassifier":
+            label_map: dict | None = None, metadata: dict | None = None) -> PointClassifier:
         """Learn labels from features.
 
         Parameters

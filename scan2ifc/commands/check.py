@@ -31,14 +31,13 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..atomic import write_text
-    from ..rules import DEFAULT_CODES, render_table
-    from ..rules.files import check_file
-
     from pathlib import Path
 
+    from ..atomic import write_text
     from ..errors import ReadError
     from ..outputs import check_outputs
+    from ..rules import DEFAULT_CODES, render_table
+    from ..rules.files import check_file
 
     if Path(args.file).is_dir():
         raise ReadError(f"{args.file}: is a directory; give an .ifc file or a params .json")

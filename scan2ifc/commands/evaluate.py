@@ -41,9 +41,8 @@ def run(args) -> int:
     import json
 
     from ..atomic import write_text
-    from ..report import evaluate, read_stairs, read_truth_or_measurements
-
     from ..outputs import check_outputs
+    from ..report import evaluate, read_stairs, read_truth_or_measurements
 
     check_outputs([args.result, args.truth], [("--json", args.json_out)])
     table = evaluate(read_stairs(args.result), read_truth_or_measurements(args.truth), max_distance=args.max_distance)

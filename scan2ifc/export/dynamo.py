@@ -354,8 +354,10 @@ def build_dynamo_graph(
     run_nodes.append(indices)
     for i in range(flights):
         y = -260 + 300 * i
-        run_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Run {i + 1}", x + 420, y, get_inputs, [("item", "Item in the list at the given index.")], get_desc)
-        width_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Width of run {i + 1}", x + 420, y + 140, get_inputs, [("item", "Item in the list at the given index.")], get_desc)
+        run_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Run {i + 1}", x + 420, y, get_inputs,
+                           [("item", "Item in the list at the given index.")], get_desc)
+        width_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Width of run {i + 1}", x + 420, y + 140, get_inputs,
+                             [("item", "Item in the list at the given index.")], get_desc)
         setter = g.function(
             "Revit.Elements.Element.SetParameterByName@string,var", "Element.SetParameterByName", x + 800, y,
             set_inputs, [("Element", "Element")], set_desc,

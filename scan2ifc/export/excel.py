@@ -27,7 +27,8 @@ from __future__ import annotations
 import logging
 import math
 import os
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from ..atomic import atomic_path
 from ..errors import WriteError, check_param

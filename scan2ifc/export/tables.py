@@ -20,10 +20,12 @@ Definitions (a flight's values come from the fitted design, the thesis's Tables 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from ..types import Measured, StairModel, StairParameters
+
 
 #: labels of the flights, the thesis's "part a, b, c"
 def flight_label(index: int) -> str:
@@ -271,7 +273,7 @@ def uncertainty_rows(stair: StairParameters | None, model: StairModel | None = N
 # --------------------------------------------------------------------------- fitted vs measured
 @dataclass(frozen=True)
 class AgreementRow:
-    """A value the model writes next to the measured one (see :func:`scan2ifc.stairs.fit.compare_with_measurement`)."""
+    """A value the model writes next to the measured one (see :func:`scan2ifc.design.fit.compare_with_measurement`)."""
 
     item: str  # "flight a", "landing 1", "stair", or a template parameter
     quantity: str
@@ -286,7 +288,7 @@ class AgreementRow:
 def agreement_rows(model: StairModel, *, differing_only: bool = True) -> list[AgreementRow]:
     """The model's values beside the measured ones; by default only where the two differ
     (by more than 0.05 mm, 0.05 degrees or any count)."""
-    from ..stairs.fit import compare_with_measurement
+    from ..design.fit import compare_with_measurement
 
     rows = []
     for r in compare_with_measurement(model).rows:

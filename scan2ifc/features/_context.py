@@ -58,7 +58,7 @@ def _box(S, i0, i1, j0, j1, k0, k1):
 
 
 @nb.njit(cache=True)
-def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab, block=128):
+def surface_boxes(pts, kind, reach, lift, depth, cell_xy, cell_z, slab, block=128):  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
     """Share of the points around each point that lie on upward / downward
     facing horizontal surfaces just above and just below it.
 

@@ -226,7 +226,8 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols, unit_w=False):
+def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol,
+                  out, cols, aux, aux_cols, unit_w=False):
     """Descriptors of every query over its neighbours within ``radius``.
 
     Parameters
@@ -986,7 +987,7 @@ def _knn_rings(P, ukeys, starts, rowstart, qx, qy, qz, ix, iy, iz, nx, ny, nz, c
     # one query's k nearest, ring by ring from ring r on (the best m so far in
     # bd, bi); -1 when not settled within reach rings. ``slack``: how much
     # farther than r cells the query is from the searched block's faces
-    nxy = nx * ny
+    nx * ny
     while True:
         # the shell at Chebyshev distance r: whole rows on the faces
         # |dz| = r or |dy| = r, the two end cells elsewhere
@@ -1035,7 +1036,7 @@ def knn_grid(P, ukeys, starts, rowstart, Q, qcell, qrows, qgroups, origin, nx, n
     query not settled within ``max_ring`` rings (far from the points, in empty
     space) gets ``nbr[row, 0] = -2``: a tree answers those faster.
     """
-    nxy = nx * ny
+    nx * ny
     reach = min(max_ring, max(nx, max(ny, nz)))
     for g in nb.prange(len(qgroups) - 1):
         g0, g1 = qgroups[g], qgroups[g + 1]

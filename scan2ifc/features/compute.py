@@ -171,7 +171,8 @@ def _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quant
     check_param(len(set(scale_suffix(r) for r in radii)) == len(radii), "radii", _FUNC, "distinct to the millimetre", radii)
     check_param(k is None or (isinstance(k, int) and k >= 3), "k", _FUNC, "None or an int >= 3", k)
     check_param(voxel_size is None or (isinstance(voxel_size, (int, float)) and voxel_size > 0), "voxel_size", _FUNC, "None or a float in (0, inf)", voxel_size)
-    check_param(voxels_per_radius is None or (isinstance(voxels_per_radius, (int, float)) and voxels_per_radius >= 1), "voxels_per_radius", _FUNC, "None or a float in [1, inf)", voxels_per_radius)
+    check_param(voxels_per_radius is None or (isinstance(voxels_per_radius, (int, float)) and voxels_per_radius >= 1),
+                "voxels_per_radius", _FUNC, "None or a float in [1, inf)", voxels_per_radius)
     check_param(isinstance(column_size, (int, float)) and column_size > 0, "column_size", _FUNC, "a float in (0, inf)", column_size)
     check_param(isinstance(column_quantile, (int, float)) and 0 <= column_quantile < 0.5, "column_quantile", _FUNC, "a float in [0, 0.5)", column_quantile)
     check_param(isinstance(flag_tolerance, (int, float)) and flag_tolerance >= 0, "flag_tolerance", _FUNC, "a float in [0, inf)", flag_tolerance)
@@ -378,7 +379,7 @@ def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below,
                       np.float32(cap if cap is not None else 0.0))
 
 
-def compute_voxel_features(
+def compute_voxel_features(  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
     cloud: PointCloud,
     *,
     radii=DEFAULT_RADII,
@@ -468,7 +469,7 @@ def compute_voxel_features(
     # lie on horizontal surfaces (for the gaps and the sandwich) and on vertical
     # ones (for the runs)
     aux = np.zeros((m if want_aux else 1, 2), np.float32)
-    for i, r in enumerate(progress(radii, "features")):
+    for _i, r in enumerate(progress(radii, "features")):
         cols = np.full(K.N_RAW, -1, np.int64)
         for j, f in enumerate(SCALE_FEATURES):
             if f in features:

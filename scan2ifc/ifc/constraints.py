@@ -33,8 +33,9 @@ import logging
 import math
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import ifcopenshell
 import ifcopenshell.util.element

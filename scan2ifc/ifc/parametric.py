@@ -50,15 +50,15 @@ from __future__ import annotations
 import logging
 import math
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
-
-import numpy as np
+from typing import Any
 
 import ifcopenshell.api.constraint
 import ifcopenshell.api.material
 import ifcopenshell.api.pset
 import ifcopenshell.api.type
+import numpy as np
 
 from ..constants import DEFAULT_TOLERANCES
 from ..errors import Scan2IfcError
@@ -114,7 +114,7 @@ def stair_material(m: StairModel, material: str = "auto") -> str:
 
 def template_of(m: StairModel):
     """The model's design file, or None when it cannot be found (a design file moved away)."""
-    from ..stairs.templates import load_template
+    from ..design.templates import load_template
 
     if m.template in ("", "MEASURED"):  # fitted without a design (see fit_template)
         return None

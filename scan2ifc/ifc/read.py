@@ -33,9 +33,9 @@ import logging
 import math
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 
@@ -868,7 +868,7 @@ def _rail_height(tris: np.ndarray, fl: Flight, *, bin_size: float = 0.1) -> tupl
     return float(np.median(tops)), len(tops)
 
 
-def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), overhead=None) -> StairRecord:
+def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), overhead=None) -> StairRecord:  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
     stair_el = top if top.is_a("IfcStair") else None
     notes = []
     # pair geometric flights with flight elements: by the element the treads came from
@@ -908,7 +908,7 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
         for q in ("risers", "treads", "riser_height", "going", "width"):
             cands = sorted(stated[q], key=lambda c: 0 if c[0] == "pset" else 1)
             if q in measured:
-                for kind, label, value, feet in cands:
+                for _kind, label, value, feet in cands:
                     agreements.append(Agreement(i, q, label, value, measured[q], feet))
                 ok = [c for c in cands if _agrees(q, c[2], measured[q])]
                 if ok:
@@ -946,8 +946,9 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
         else:
             riser_heights, goings = (rh,) * risers, (going,) * treads
             start, end, direction, winder = (0.0, 0.0, 0.0), (treads * going, 0.0, risers * rh), (1.0, 0.0), False
-        flights.append(Flight(risers, treads, tuple(riser_heights), tuple(goings), meas("riser_height", rh),
-                              meas("going", going), meas("width", width), direction, start, end, winder))
+        flights.append(Flight(risers=risers, treads=treads, riser_heights=tuple(riser_heights), goings=tuple(goings),
+            riser_height=meas("riser_height", rh), going=meas("going", going),
+            width=meas("width", width), direction=direction, start=start, end=end, winder=winder))
         frecs.append(FlightRecord(risers, treads, rh, going, width, sources.get("riser_height", "geometry"),
                                   sources, (el or top).GlobalId))
     landings = []

@@ -62,30 +62,37 @@ import math
 import os
 import uuid
 from collections import Counter
-from typing import Any, Mapping, Sequence
-
-import numpy as np
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import ifcopenshell
 import ifcopenshell.api.aggregate
 import ifcopenshell.api.context
-import ifcopenshell.api.georeference
 import ifcopenshell.api.geometry
+import ifcopenshell.api.georeference
 import ifcopenshell.api.project
 import ifcopenshell.api.pset
 import ifcopenshell.api.root
 import ifcopenshell.api.spatial
 import ifcopenshell.api.unit
 import ifcopenshell.guid
+import numpy as np
 
 from .._version import __version__
 from ..atomic import atomic_path
+from ..design.templates import IFC_STAIR_TYPES, left_of, winder_geometry
 from ..errors import WriteError, check_param
-from ..stairs.templates import IFC_STAIR_TYPES, left_of, winder_geometry
 from ..types import FlightModel, LandingModel, Measured, StairModel
 from .parametric import (
-    MATERIALS, Parametric, code_rules, design_rules, flight_angle,
-    flight_angle_pairs, requested_codes, template_of, write_rules,
+    MATERIALS,
+    Parametric,
+    code_rules,
+    design_rules,
+    flight_angle,
+    flight_angle_pairs,
+    requested_codes,
+    template_of,
+    write_rules,
 )
 from .parametric import prop_name as _prop_name
 
@@ -141,7 +148,7 @@ def flight_profile(f: FlightModel) -> np.ndarray:
 
     Returns (m, 2) float, counter-clockwise, not closed.
     """
-    n, g, h = f.risers, f.going, f.riser_height
+    _n, g, h = f.risers, f.going, f.riser_height
     run = f.treads * g
     alpha = math.atan2(h, g)
     # soffit: v = u * tan(alpha) - waist / cos(alpha); meets v = 0 at u0
@@ -463,8 +470,9 @@ def build_ifc(
     for mi, m in enumerate(models):
         bottom = min(range(len(levels)), key=lambda i: abs(levels[i] - m.storey_elevations[0]))
         rows = None if checks is None else checks[mi]
-        _stair(b, m, mi, storeys[bottom], off, body_ctx, axis_ctx, railing_diameter, rows, par,
-               requested_codes(rows, constraint_codes) if constraints else None)
+        _stair(b=b, m=m, mi=mi, storey=storeys[bottom], off=off, body_ctx=body_ctx, axis_ctx=axis_ctx,
+            rail_d=railing_diameter, checks=rows, par=par,
+            codes=requested_codes(rows, constraint_codes) if constraints else None)
     if par.types:
         ifcopenshell.api.project.assign_declaration(f, definitions=list(par.types.values()), relating_context=project)
     if deviations is not None:
@@ -563,7 +571,7 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
         b.qto(ent, "Qto_RailingBaseQuantities", {"Length": rl})
 
     # connections: a flight to the landings it meets, and consecutive flights joined without a landing
-    for j, (lm, ent) in enumerate(zip(m.landings, landings)):
+    for lm, ent in zip(m.landings, landings):
         if lm.flight_below is not None and 0 <= lm.flight_below < len(flights):
             ifcopenshell.api.geometry.connect_element(f, relating_element=flights[lm.flight_below],
                                                       related_element=ent, description="FlightBelow")
@@ -717,7 +725,7 @@ def _flight_geometry(b: _Builder, m: StairModel, k: int, fl: FlightModel, ent, b
     for j, wedge in enumerate(geo["wedges"]):
         pts = np.array([loc(p) for p in wedge])
         depth = h + fl.waist
-        # wedge j's tread is at j * h above the flight's start (see scan2ifc.stairs.templates)
+        # wedge j's tread is at j * h above the flight's start (see scan2ifc.design.templates)
         items.append(b.extrusion(b.profile(pts), depth, location=(0.0, 0.0, j * h - depth)))
         vol += abs(_polygon_area(pts)) * depth
     body = b.shape(body_ctx, "Body", "SweptSolid", items)
@@ -809,7 +817,7 @@ def write_ifc(
 
     Example
     -------
-    >>> from scan2ifc.stairs.templates import load_template     # doctest: +SKIP
+    >>> from scan2ifc.design.templates import load_template     # doctest: +SKIP
     >>> model = load_template("HALF_TURN_STAIR_LEFT").build()
     >>> write_ifc([model], "stair.ifc", guid_seed="scan.ply")
     """

@@ -13,8 +13,8 @@ from __future__ import annotations
 import logging
 import math
 import os
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -309,7 +309,7 @@ def parse_bytes(text: str | int | float) -> int:
 def attribute_bytes(plan: FieldPlan) -> int:
     """Bytes per point of the arrays :func:`assemble` makes (xyz included)."""
     per = 24
-    for _, src, kind in plan.attributes:
+    for _, _src, kind in plan.attributes:
         per += 3 if kind in ("rgb", "packed") else 12 if kind == "normals" else 8
     return per
 

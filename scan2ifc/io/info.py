@@ -149,8 +149,8 @@ def info(path, sample_size: int = 200_000, seed: int = 0, **opts) -> CloudInfo:
     ReadError
         As :func:`scan2ifc.io.read`, including a file with no (valid) points.
     """
-    from .core import stream
     from ..errors import ReadError
+    from .core import stream
 
     s = stream(path, **opts)
     rng = np.random.default_rng(seed)

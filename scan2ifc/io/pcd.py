@@ -89,7 +89,8 @@ def _read_header(path) -> _Header:
         raise ReadError(f"{path}: unsupported PCD DATA encoding {data!r} (use {', '.join(ENCODINGS)})")
     if points != width * height:
         raise ReadError(f"{path}: corrupt PCD header (POINTS {points} != WIDTH {width} x HEIGHT {height})")
-    return _Header(fields, sizes, types, counts, width, height, viewpoint, points, data, pos, lineno)
+    return _Header(fields=fields, sizes=sizes, types=types, counts=counts, width=width, height=height,
+        viewpoint=viewpoint, points=points, data=data, length=pos, lines=lineno)
 
 
 class _Layout:
@@ -241,7 +242,7 @@ def stream(path, **_) -> _common.Stream:
 
 def _pcd_type(values: np.ndarray) -> tuple[str, int]:
     dt = values.dtype
-    if dt == bool:
+    if dt.kind == "b":
         return "U", 1
     if dt.kind == "f":
         return "F", 8 if dt.itemsize > 4 else 4
@@ -296,7 +297,7 @@ def write(cloud: PointCloud, path, encoding: str = "binary") -> None:
         f.write(("\n".join(head) + "\n").encode("ascii"))
         if encoding == "ascii":
             fmts = []
-            for (c, v), (t, s) in zip(cols, types):
+            for (c, _), (t, s) in zip(cols, types):
                 fmts.append("%.9g" if c == "rgb" else "%.17g" if (t, s) == ("F", 8) else "%.9g" if t == "F" else "%d")
             block = np.column_stack([v.astype(np.float64) for _, v in cols])
             np.savetxt(f, block, fmt=fmts, delimiter=" ")

@@ -210,7 +210,7 @@ def header_like(toks) -> bool:
 def numeric_error_line(path, skip_lines: int, sep, ncols: int, max_rows: int | None = None, decimal: str = ".") -> int:
     """1-based number of the first data line that is not ``ncols`` numbers (0 if none)."""
     rows = 0
-    with open(path, "r", encoding="utf-8", errors="replace") as f:
+    with open(path, encoding="utf-8", errors="replace") as f:
         for lineno, line in enumerate(f, start=1):
             if lineno <= skip_lines:
                 continue

@@ -26,15 +26,15 @@ import csv
 import json
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence, Union
+from typing import Any
 
 import numpy as np
 
 from ..errors import ReadError, check_param
 from ..types import Flight, Measured, StairModel, StairParameters, stair_model_from_dict, stair_parameters_from_dict
-
 
 #: (field of Flight, the thesis's name)
 QUANTITIES = (("width", "Width"), ("riser_height", "Tread Height"), ("going", "Tread Width"))
@@ -300,7 +300,8 @@ class EvaluationTable:
             prev = l[0]
         out.append("")
         for q, s in self.by_quantity().items():
-            out.append(f"{q}: mean deviation {_signed(s['mean'], digits)} m, mean |deviation| {s['mean_abs']:.{digits}f} m, max {s['max_abs']:.{digits}f} m ({s['count']} flights)")
+            out.append(f"{q}: mean deviation {_signed(s['mean'], digits)} m, mean |deviation| {s['mean_abs']:.{digits}f} m, "
+                       f"max {s['max_abs']:.{digits}f} m ({s['count']} flights)")
         out.append(f"Mean error: {self.mean_error:.{digits}f} m" if self.rows else "Mean error: n/a (nothing to compare)")
         if self.risers:
             bad = self.riser_count_errors
@@ -353,7 +354,7 @@ def _rows_for(label: str, ex: Flight, tr_values: dict[str, float], flight: str) 
     return rows
 
 
-TruthLike = Union[Sequence[StairParameters], Sequence[TapeMeasurement]]
+TruthLike = Sequence[StairParameters] | Sequence[TapeMeasurement]
 
 
 def evaluate(

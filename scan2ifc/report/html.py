@@ -12,15 +12,16 @@ import html
 import logging
 import math
 import os
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
+from .._version import __version__
 from ..atomic import write_text
 from ..errors import check_param
 from ..export import tables
 from ..types import Classification, PointCloud, StairModel, StairParameters
-from .._version import __version__
 from . import figures
 from .evaluate import _signed
 
@@ -91,7 +92,8 @@ def _parameter_table(stair: StairParameters | None, model: StairModel | None) ->
         height = sum(r.height for r in rows)
         goings = [g for f in stair.flights for g in (f.goings or ())]
         body = [[_e(r.label), str(r.steps), _f(r.width), _f(r.length), _f(r.height), _f(r.tread_height, 4), _f(r.tread_width, 4)] for r in rows]
-        body.append(["Total/Average", str(steps), "", "", _f(height), _f(height / steps if steps else math.nan, 4), _f(np.mean(goings) if goings else math.nan, 4)])
+        body.append(["Total/Average", str(steps), "", "", _f(height), _f(height / steps if steps else math.nan, 4),
+                     _f(np.mean(goings) if goings else math.nan, 4)])
         note = "Measured values (no fitted model)."
     header = ("Flight", "Steps", "Width (m)", "Length (m)", "Height (m)", "Tread Height (m)", "Tread Width (m)")
     return _table(header, body, row_class=[""] * (len(body) - 1) + ["total"]) + f'<p class="sub">{_e(note)}</p>'
@@ -131,7 +133,8 @@ def _measured_table(stair: StairParameters) -> str:
 def _steps_table(stair: StairParameters | None, model: StairModel | None) -> str:
     if model is not None and (model.measured is not None or stair is None):
         rows = tables.step_rows(model)
-        body = [[_e(r.flight), str(r.step), _f(r.riser_height, 4), _f(r.going, 4), _f(r.tread_elevation), _f(r.riser_height - r.model_riser_height, 4), _f(r.going - r.model_going, 4)] for r in rows]
+        body = [[_e(r.flight), str(r.step), _f(r.riser_height, 4), _f(r.going, 4), _f(r.tread_elevation),
+                 _f(r.riser_height - r.model_riser_height, 4), _f(r.going - r.model_going, 4)] for r in rows]
         header = ("Flight", "Step", "Riser (m)", "Going (m)", "Tread z (m)", "Riser − model (m)", "Going − model (m)")
     else:
         body = []
@@ -343,7 +346,8 @@ def render_report(
                 parts.append(_img(figures.flight_parts(sp, s, max_points=min(max_points, 60_000), seed=seed, origin=origin), "flights",
                                   "The stair split into its flights, part a, b, c … bottom to top (thesis Figure 11)."))
                 parts.append(_img(figures.model_overlay(sp, m, s, max_points=min(max_points, 60_000), seed=seed, origin=origin), "model over points",
-                                  "The fitted model (orange) and the measured steps (green) over the stair points: a developed elevation along the walking line, and the plan (thesis Figure 15)."))
+                                  "The fitted model (orange) and the measured steps (green) over the stair points: a developed "
+                                  "elevation along the walking line, and the plan (thesis Figure 15)."))
             else:
                 parts.append('<p class="sub">No stair points inside this staircase\'s box to plot.</p>')
         elif s is not None or m is not None:
@@ -359,7 +363,8 @@ def render_report(
 
     if evaluation is not None:
         parts.append("<h2>Evaluation against the truth</h2>")
-        body = [[_e(r.quantity), _e(r.stair), _e(r.flight), _f(r.actual), _f(r.extracted), _signed(r.deviation, 3), _f(r.abs_deviation)] for r in evaluation.rows]
+        body = [[_e(r.quantity), _e(r.stair), _e(r.flight), _f(r.actual), _f(r.extracted),
+                 _signed(r.deviation, 3), _f(r.abs_deviation)] for r in evaluation.rows]
         parts.append(_table(("Quantity", "Stair", "Part", "Actual (m)", "Extracted (m)", "Deviation (m)", "|Deviation| (m)"), body, left=3))
         notes = [f"Mean error {_f(evaluation.mean_error)} m (thesis Table 12)."]
         bad = evaluation.riser_count_errors

@@ -25,8 +25,8 @@ design itself: one that fails says the fit is wrong, not the stair.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 from ..errors import ReadError
 from ..types import SCHEMA_VERSION, StairModel, StairParameters, stair_model_from_dict, stair_parameters_from_dict

@@ -7,7 +7,7 @@ turn load code files: the layering runs registry <- codes <- checks.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 #: check name -> rule function ``f(view, rule, *, code, coverage) -> list[RuleResult]``,
 #: filled by :mod:`scan2ifc.rules.checks` when the rules package is imported

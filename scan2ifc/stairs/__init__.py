@@ -1,5 +1,5 @@
-"""Staircases: levelling, instances, measured parameters (and, beside them,
-the parametric templates and their fit).
+"""Measuring staircases: levelling, instances, measured parameters (designing one from the
+measurement, the templates and their fit, is :mod:`scan2ifc.design`).
 
 >>> from scan2ifc.stairs import level_cloud, find_stair_instances, extract_stairs
 >>> cloud, R = level_cloud(cloud)                       # doctest: +SKIP

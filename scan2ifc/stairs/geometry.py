@@ -258,7 +258,8 @@ def horizontal_patches(
 
     xyz = np.asarray(xyz, dtype=np.float64)
     horiz = np.abs(normals[:, 2]) >= np.cos(horizontal_angle)
-    groups = [(np.flatnonzero(horiz & ~floor_mask), False), (np.flatnonzero(horiz & floor_mask), True)] if floor_mask is not None else [(np.flatnonzero(horiz), False)]
+    groups = [(np.flatnonzero(horiz & ~floor_mask), False), (np.flatnonzero(horiz & floor_mask), True)] \
+        if floor_mask is not None else [(np.flatnonzero(horiz), False)]
     patches: list[Patch] = []
     for cand, is_floor in groups:
         if len(cand) < min_patch_points:

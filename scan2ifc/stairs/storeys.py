@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 from ..constants import Label
 from ..errors import check_param
 from ..types import Measured, PointCloud, StairParameters
-from .extract import classify_stair
+from .stair_type import ifc_stair_type
 
 log = logging.getLogger(__name__)
 
@@ -156,7 +156,7 @@ def _part(params: StairParameters, first: int, last: int, lower: Measured, upper
         if l.flight_below is not None and l.flight_above is not None
         and first <= l.flight_below and l.flight_above <= last
     )
-    stair_type, turn = classify_stair(flights, landings)
+    stair_type, turn = ifc_stair_type(flights, landings)
     total = max(params.risers, 1)
     return dataclasses.replace(
         params,

@@ -50,7 +50,7 @@ class MeshBuilder:
         self._colors.append(np.broadcast_to(np.asarray(color, dtype=np.uint8).reshape(-1, 3), (t, 3)).copy())
         self._count += len(vertices)
 
-    def extend(self, other: "MeshBuilder") -> None:
+    def extend(self, other: MeshBuilder) -> None:
         v, t, lab, ins, col = other.arrays()
         if len(t):
             self.add(v, t, lab, ins, col)

@@ -94,7 +94,7 @@ class _Placement:
     def vector(self, d) -> np.ndarray:
         return np.asarray(d, float) @ self.R.T
 
-    def then(self, other: "_Placement") -> "_Placement":
+    def then(self, other: _Placement) -> _Placement:
         """This placement followed by ``other``."""
         out = _Placement(self.angle + other.angle)
         out.t = other.points(self.t[None])[0]

@@ -76,7 +76,7 @@ def make_scene(
     z = 0.0
     pos = np.zeros(2)  # plan point on the centre line at the first riser's face
     d = np.array([1.0, 0.0])
-    flights, landings, outlines = [], [], []
+    flights, landings, _outlines = [], [], []
     for k in range(nfl):
         r = risers[k]
         n = np.array([-d[1], d[0]])

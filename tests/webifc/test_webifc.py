@@ -31,8 +31,8 @@ def test_webifc_opens_every_template_with_geometry(tmp_path):
     import ifcopenshell
     import ifcopenshell.geom
 
+    from scan2ifc.design.templates import load_templates
     from scan2ifc.ifc import write_ifc
-    from scan2ifc.stairs.templates import load_templates
 
     templates = load_templates()
     models = [

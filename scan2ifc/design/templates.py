@@ -3,7 +3,7 @@
 A *template* (``templates/stairs/*.json``, shipped as package data) replaces the
 thesis's Revit system family (section 3.3.2): it names an ``IfcStairTypeEnum``
 design, lists its parts walking up (``layout``), declares every parameter with
-its default, bounds, unit and whether :func:`scan2ifc.stairs.fit.fit_template`
+its default, bounds, unit and whether :func:`scan2ifc.design.fit.fit_template`
 fits it, and states the constraints the design keeps.
 
 Layout parts, walking up:
@@ -45,10 +45,11 @@ from __future__ import annotations
 import json
 import logging
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -73,7 +74,7 @@ IFC_STAIR_TYPES = (
 _PART_KINDS = ("flight", "landing", "winder")
 
 #: How far a fitted design value may lie from the measured one, beyond the measurement's own
-#: coverage interval, before :func:`scan2ifc.stairs.fit.fit_template` rejects the design (metres
+#: coverage interval, before :func:`scan2ifc.design.fit.fit_template` rejects the design (metres
 #: unless named). A template file's ``"tolerances"`` overrides any of them. Riser: DIN 18065's
 #: +-5 mm construction tolerance; going: one design going for flights whose measured goings differ
 #: by a few millimetres; width: widths measured between side edges (stringers, balusters) scatter
@@ -537,7 +538,7 @@ def build_model(
     flights: list[FlightModel] = []
     landings: list[LandingModel] = []
     k = j = 0
-    for i, p in enumerate(tpl.layout):
+    for _i, p in enumerate(tpl.layout):
         if p.kind == "flight":
             n = counts[k]
             k += 1

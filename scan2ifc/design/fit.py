@@ -29,7 +29,7 @@ value the design would write (risers and riser height, going, width, direction
 and start of each flight, level and extents of each landing, the storey levels)
 is compared with the measured one. Where the difference exceeds the measured
 uncertainty (``coverage`` sigma) plus the template's tolerance
-(:data:`~scan2ifc.stairs.templates.DEFAULT_TOLERANCES`, a file's
+(:data:`~scan2ifc.design.templates.DEFAULT_TOLERANCES`, a file's
 ``"tolerances"``), where a fitted parameter ends on one of its bounds, or where
 no observation determined it and the template's guess would be written, the
 design is rejected and the next candidate tried; when none agrees the stair is
@@ -42,8 +42,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -168,7 +168,7 @@ def compare_with_measurement(model: StairModel, params: StairParameters | None =
 
     Each row allows ``coverage`` x the measured standard uncertainty plus the
     tolerance of its quantity (``tolerances``, else the model's shipped
-    template's, else :data:`~scan2ifc.stairs.templates.DEFAULT_TOLERANCES`).
+    template's, else :data:`~scan2ifc.design.templates.DEFAULT_TOLERANCES`).
     A model without a measurement gives no rows.
     """
     params = model.measured if params is None else params
@@ -469,7 +469,7 @@ def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
         )
 
 
-def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float], max_nfev: int) -> StairModel:
+def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float], max_nfev: int) -> StairModel:  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
     mf = params.flights
     values = tpl.defaults()
     unknown = sorted(set(fixed) - set(values))
@@ -486,7 +486,7 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
             values[f"risers_{k + 1}"] = float(mf[k].risers)
             k += 1
         elif p.kind == "winder":
-            # a winder flight has k wedges and k - 1 risers (scan2ifc.stairs.templates)
+            # a winder flight has k wedges and k - 1 risers (scan2ifc.design.templates)
             values[f"winder_steps_{k + 1}"] = float(mf[k].risers + 1)
             k += 1
     total = sum(f.risers for f in mf)
