@@ -40,6 +40,7 @@ import json
 import logging
 import os
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -236,10 +237,38 @@ def build_dynamo_graph(
     check_param(python_engine in ("CPython3", "IronPython2"), "python_engine", "build_dynamo_graph", "'CPython3' or 'IronPython2'", python_engine)
     path = Path(path)
     excel_path = Path(excel_path)
-    excel_abs = excel_path.resolve()
     g = _Graph(f"{path.name}|{excel_path.name}|{sheet}|{flights}")
+    imported = _import_nodes(g, path, excel_path, sheet)
+    picks = _pick_nodes(g, imported[2], flights, length_unit)
+    stair_nodes = _stair_parameter_nodes(g, picks.picks)
+    run_nodes = _run_nodes(g, stair_nodes[-1], 1380 + 560 * len(_STAIR_KEYS), picks.picks, flights, python_engine)
+    g.group("Import the Excel file", list(imported), "#FFB9F9E1")
+    g.group("Selecting specific indexes from sublist", [picks.total_index, picks.total_row, picks.unit, picks.picks, picks.watch],
+            "#FFFFC999")
+    g.group("Stair parameters", stair_nodes, "#FFC1D676")
+    g.group("Runs: actual run width", run_nodes, "#FFA4E1FF")
+    return _workspace(g, path, excel_path, imported[0], picks.unit, flights=flights, sheet=sheet, length_unit=length_unit,
+                      name=name)
 
-    # ---- import
+
+#: output port of each value of the "Stair values from the sheet" code block
+_PICK_OUTPUT = {"risers": 0, "run_widths": 1, "height": 2, "tread_depth": 3, "base_offset": 4, "top_offset": 5}
+#: the stair's own parameters, set one after the other
+_STAIR_KEYS = ("risers", "tread_depth", "base_offset", "top_offset")
+_SET_INPUTS = [
+    ("element", "Revit.Elements.Element", False),
+    ("parameterName", "The name of the parameter to set.\n\nstring", False),
+    ("value", "The value.\n\nvar", False),
+]
+_SET_DESCRIPTION = "Set one of the element's parameters.\n\nElement.SetParameterByName (parameterName: string, value: var): Element"
+_GET_INPUTS = [("list", "List to fetch an item from.\n\nvar[]..[]", False), ("index", "Index of the item to be fetched.\n\nint", False)]
+_GET_DESCRIPTION = ("Returns an item from the given list that's located at the specified index.\n\n"
+                    "List.GetItemAtIndex (list: var[]..[], index: int): var[]..[]")
+
+
+def _import_nodes(g: _Graph, path: Path, excel_path: Path, sheet: str) -> tuple[dict, dict, dict]:
+    """The file path, sheet name and Excel importer nodes."""
+    excel_abs = excel_path.resolve()
     file_node = g.node(
         "CoreNodeModels.Input.Filename, CoreNodeModels", "ExtensionNode", "File Path", 0, 0,
         outputs=[("", "File Path")], description="Allows you to select a file on the system to get its file path.",
@@ -266,8 +295,21 @@ def build_dynamo_graph(
     )
     g.connect(file_node, 0, importer, 0)
     g.connect(sheet_node, 0, importer, 1)
+    return file_node, sheet_node, importer
 
-    # ---- picks (thesis: "Selecting specific indexes from sublist")
+
+@dataclass(frozen=True)
+class _Picks:
+    """The nodes that pick the stair's values out of the imported rows (thesis: "Selecting specific indexes from sublist")."""
+
+    total_index: dict
+    total_row: dict
+    unit: dict
+    picks: dict
+    watch: dict
+
+
+def _pick_nodes(g: _Graph, importer: dict, flights: int, length_unit: str) -> _Picks:
     total_index = g.code_block(f"{flights + 1};", [], "Total/Average row index", 320, 260)
     total_row = g.function(
         "DSCore.List.GetItemAtIndex@var[]..[],int", "List.GetItemAtIndex", 640, 200,
@@ -299,44 +341,43 @@ def build_dynamo_graph(
     g.connect(total_row, 0, picks, 0)
     g.connect(importer, 0, picks, 1)
     g.connect(unit, 0, picks, 2)
-    out = {"risers": 0, "run_widths": 1, "height": 2, "tread_depth": 3, "base_offset": 4, "top_offset": 5}
     watch = g.node(
         "CoreNodeModels.Watch, CoreNodeModels", "ExtensionNode", "Total height (project unit)", 1380, 520,
         inputs=[("", "Node to show output from", False)], outputs=[("", "Node output")],
         description="Visualize the node's output",
     )
-    g.connect(picks, out["height"], watch, 0)
+    g.connect(picks, _PICK_OUTPUT["height"], watch, 0)
+    return _Picks(total_index, total_row, unit, picks, watch)
 
-    # ---- the stair
+
+def _stair_parameter_nodes(g: _Graph, picks: dict) -> list[dict]:
+    """The stair's selection and its chain of parameter setters; the last node is the last setter."""
     select = g.node(
         "Dynamo.Nodes.DSModelElementSelection, DSRevitNodesUI", "ExtensionNode", "Select Model Element (the stair)", 960, -260,
         outputs=[("Element", "The selected elements.")], description="Select a model element from the document.",
         is_input=True, InstanceId=[],
     )
-    set_inputs = [
-        ("element", "Revit.Elements.Element", False),
-        ("parameterName", "The name of the parameter to set.\n\nstring", False),
-        ("value", "The value.\n\nvar", False),
-    ]
-    set_desc = "Set one of the element's parameters.\n\nElement.SetParameterByName (parameterName: string, value: var): Element"
     previous, x = select, 1380
     stair_nodes = [select]
-    for key in ("risers", "tread_depth", "base_offset", "top_offset"):
+    for key in _STAIR_KEYS:
         pname = g.node(
             "CoreNodeModels.Input.StringInput, CoreNodeModels", "StringInputNode", f"Parameter: {STAIR_PARAMETERS[key]}",
             x - 40, -120, outputs=[("", "String")], description="Creates a string.", InputValue=STAIR_PARAMETERS[key],
         )
         setter = g.function(
             "Revit.Elements.Element.SetParameterByName@string,var", "Element.SetParameterByName", x + 260, -260,
-            set_inputs, [("Element", "Element")], set_desc,
+            _SET_INPUTS, [("Element", "Element")], _SET_DESCRIPTION,
         )
         g.connect(previous, 0, setter, 0)
         g.connect(pname, 0, setter, 1)
-        g.connect(picks, out[key], setter, 2)
+        g.connect(picks, _PICK_OUTPUT[key], setter, 2)
         stair_nodes += [pname, setter]
         previous, x = setter, x + 560
+    return stair_nodes
 
-    # ---- the runs (thesis: "Separating ChildElements into subelements")
+
+def _run_nodes(g: _Graph, previous: dict, x: float, picks: dict, flights: int, python_engine: str) -> list[dict]:
+    """The runs of the stair and the setters of their widths (thesis: "Separating ChildElements into subelements")."""
     runs = g.node(
         "PythonNodeModels.PythonNode, PythonNodeModels", "PythonScriptNode", "Runs of the stair, bottom to top", x, -260,
         inputs=[("IN[0]", "Input #0", False)], outputs=[("OUT", "Result of the python script")],
@@ -348,34 +389,32 @@ def build_dynamo_graph(
         x, 40, outputs=[("", "String")], description="Creates a string.", InputValue=RUN_WIDTH_PARAMETER,
     )
     run_nodes = [runs, run_name]
-    get_inputs = [("list", "List to fetch an item from.\n\nvar[]..[]", False), ("index", "Index of the item to be fetched.\n\nint", False)]
-    get_desc = "Returns an item from the given list that's located at the specified index.\n\nList.GetItemAtIndex (list: var[]..[], index: int): var[]..[]"
     indices = g.code_block("\n".join(f"{i};" for i in range(flights)), [], "Run indices", x, 200)
     run_nodes.append(indices)
     for i in range(flights):
         y = -260 + 300 * i
-        run_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Run {i + 1}", x + 420, y, get_inputs,
-                           [("item", "Item in the list at the given index.")], get_desc)
-        width_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Width of run {i + 1}", x + 420, y + 140, get_inputs,
-                             [("item", "Item in the list at the given index.")], get_desc)
+        run_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Run {i + 1}", x + 420, y, _GET_INPUTS,
+                           [("item", "Item in the list at the given index.")], _GET_DESCRIPTION)
+        width_i = g.function("DSCore.List.GetItemAtIndex@var[]..[],int", f"Width of run {i + 1}", x + 420, y + 140, _GET_INPUTS,
+                             [("item", "Item in the list at the given index.")], _GET_DESCRIPTION)
         setter = g.function(
             "Revit.Elements.Element.SetParameterByName@string,var", "Element.SetParameterByName", x + 800, y,
-            set_inputs, [("Element", "Element")], set_desc,
+            _SET_INPUTS, [("Element", "Element")], _SET_DESCRIPTION,
         )
         g.connect(runs, 0, run_i, 0)
         g.connect(indices, i, run_i, 1)
-        g.connect(picks, out["run_widths"], width_i, 0)
+        g.connect(picks, _PICK_OUTPUT["run_widths"], width_i, 0)
         g.connect(indices, i, width_i, 1)
         g.connect(run_i, 0, setter, 0)
         g.connect(run_name, 0, setter, 1)
         g.connect(width_i, 0, setter, 2)
         run_nodes += [run_i, width_i, setter]
+    return run_nodes
 
-    g.group("Import the Excel file", [file_node, sheet_node, importer], "#FFB9F9E1")
-    g.group("Selecting specific indexes from sublist", [total_index, total_row, unit, picks, watch], "#FFFFC999")
-    g.group("Stair parameters", stair_nodes, "#FFC1D676")
-    g.group("Runs: actual run width", run_nodes, "#FFA4E1FF")
 
+def _workspace(g: _Graph, path: Path, excel_path: Path, file_node: dict, unit: dict, *, flights: int, sheet: str,
+               length_unit: str, name: str | None) -> dict:
+    """The workspace JSON around the graph's nodes, connectors and groups."""
     title = name or path.stem
     return {
         "Uuid": str(uuid.uuid5(_NS, f"workspace/{g.seed}")),

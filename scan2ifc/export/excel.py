@@ -28,6 +28,7 @@ import logging
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from ..atomic import atomic_path
@@ -157,81 +158,8 @@ def export_excel(
         ws = first if k == 0 else wb.create_sheet()
         ws.title = parameter_sheet_name(k)
         _write_table(ws, PARAMETER_HEADER, _parameter_rows(model), {**fmt, COL["tread_height"]: _FINE_FORMAT, COL["tread_width"]: _FINE_FORMAT})
-
-    # ---- landings
-    rows = []
-    for k, model in enumerate(models):
-        for r in tables.landing_rows(model):
-            rows.append([k + 1, r.index, r.elevation, r.thickness, r.length, r.width, r.area, r.flight_below, r.flight_above, r.outline])
-    _write_table(
-        wb.create_sheet("Landings"),
-        ("Stair", "Landing", "Elevation (m)", "Thickness (m)", "Length (m)", "Width (m)", "Area (m2)", "Flight Below", "Flight Above", "Outline x y (m)"),
-        rows,
-        {c: _METRE_FORMAT for c in range(2, 7)},
-    )
-
-    # ---- storeys
-    rows = []
-    for k, model in enumerate(models):
-        bottom, top = tables.stair_bottom_top(model)
-        base, topoff = tables.level_offsets(model)
-        m = model.measured
-        for j, z in enumerate(sorted(model.storey_elevations)):
-            rows.append([k + 1, j + 1, float(z), None, None])
-        rows.append([k + 1, "stair bottom", _num(bottom), _num(m.bottom_elevation.uncertainty) if m else None, _tidy(base)])
-        rows.append([k + 1, "stair top", _num(top), _num(m.top_elevation.uncertainty) if m else None, _tidy(topoff)])
-    _write_table(
-        wb.create_sheet("Storeys"),
-        ("Stair", "Storey", "Elevation (m)", "Uncertainty (m)", "Offset from Level (m)"),
-        rows,
-        {2: _METRE_FORMAT, 3: _FINE_FORMAT, 4: _METRE_FORMAT},
-    )
-
-    # ---- steps
-    rows = []
-    for k, model in enumerate(models):
-        for r in tables.step_rows(model):
-            rows.append([
-                k + 1, r.flight, r.step, r.riser_height, _num(r.going), r.tread_elevation,
-                r.model_riser_height, _num(r.model_going),
-                _tidy(r.riser_height - r.model_riser_height),
-                _tidy(r.going - r.model_going), r.source,
-            ])
-    _write_table(
-        wb.create_sheet("Steps"),
-        ("Stair", "Flight", "Step", "Riser Height (m)", "Going (m)", "Tread Elevation (m)",
-         "Model Riser Height (m)", "Model Going (m)", "Riser Deviation (m)", "Going Deviation (m)", "Source"),
-        rows,
-        {c: _FINE_FORMAT for c in range(3, 10)},
-    )
-
-    # ---- checks
-    rows = []
-    for k in range(len(models)):
-        for c in tables.checks_for(checks, k):
-            rows.append([
-                k + 1, c["flight"], c["rule_id"], c["status"], _num(c["actual"]), _num(c["uncertainty"]),
-                c["limit_min"], c["limit_max"], c["limit_text"], c["unit"], c["message"], c["clause"],
-            ])
-    _write_table(
-        wb.create_sheet("Checks"),
-        ("Stair", "Flight", "Rule", "Status", "Actual", "Uncertainty (1 sigma)", "Limit Min", "Limit Max", "Limit", "Unit", "Message", "Clause"),
-        rows,
-        {4: _FINE_FORMAT, 5: _FINE_FORMAT, 6: _FINE_FORMAT, 7: _FINE_FORMAT},
-    )
-
-    # ---- uncertainty
-    rows = []
-    for k, model in enumerate(models):
-        for r in tables.uncertainty_rows(model.measured, model):
-            rows.append([k + 1, r.item, r.quantity, _num(r.value), _num(r.uncertainty), r.support, _num(r.residual), r.unit])
-    _write_table(
-        wb.create_sheet("Uncertainty"),
-        ("Stair", "Item", "Quantity", "Value", "Uncertainty (1 sigma)", "Support (points or steps)", "Residual (RMS)", "Unit"),
-        rows,
-        {3: _FINE_FORMAT, 4: _FINE_FORMAT, 6: _FINE_FORMAT},
-    )
-
+    for table in (_landings(models), _storeys(models), _steps(models), _checks(models, checks), _uncertainties(models)):
+        _write_table(wb.create_sheet(table.sheet), table.header, table.rows, table.formats)
     # openpyxl stamps the workbook and its ZIP members with the current time: the same
     # staircase must give the same bytes, so every time is the fixed one (SOURCE_DATE_EPOCH)
     wb.properties.created = wb.properties.modified = fixed_time()
@@ -242,6 +170,95 @@ def export_excel(
     except OSError as exc:
         raise WriteError(f"{path}: cannot write: {exc.strerror or exc}") from None
     log.info("wrote %s (%d staircase(s))", path, len(models))
+
+
+@dataclass(frozen=True)
+class _Table:
+    """One long sheet of the workbook: its name, header, rows and the number format of some columns."""
+
+    sheet: str
+    header: tuple[str, ...]
+    rows: list[list]
+    formats: dict[int, str]
+
+
+def _landings(models: Sequence[StairModel]) -> _Table:
+    rows = []
+    for k, model in enumerate(models):
+        for r in tables.landing_rows(model):
+            rows.append([k + 1, r.index, r.elevation, r.thickness, r.length, r.width, r.area, r.flight_below, r.flight_above, r.outline])
+    return _Table(
+        "Landings",
+        ("Stair", "Landing", "Elevation (m)", "Thickness (m)", "Length (m)", "Width (m)", "Area (m2)", "Flight Below", "Flight Above", "Outline x y (m)"),
+        rows,
+        {c: _METRE_FORMAT for c in range(2, 7)},
+    )
+
+
+def _storeys(models: Sequence[StairModel]) -> _Table:
+    rows = []
+    for k, model in enumerate(models):
+        bottom, top = tables.stair_bottom_top(model)
+        base, topoff = tables.level_offsets(model)
+        m = model.measured
+        for j, z in enumerate(sorted(model.storey_elevations)):
+            rows.append([k + 1, j + 1, float(z), None, None])
+        rows.append([k + 1, "stair bottom", _num(bottom), _num(m.bottom_elevation.uncertainty) if m else None, _tidy(base)])
+        rows.append([k + 1, "stair top", _num(top), _num(m.top_elevation.uncertainty) if m else None, _tidy(topoff)])
+    return _Table(
+        "Storeys",
+        ("Stair", "Storey", "Elevation (m)", "Uncertainty (m)", "Offset from Level (m)"),
+        rows,
+        {2: _METRE_FORMAT, 3: _FINE_FORMAT, 4: _METRE_FORMAT},
+    )
+
+
+def _steps(models: Sequence[StairModel]) -> _Table:
+    rows = []
+    for k, model in enumerate(models):
+        for r in tables.step_rows(model):
+            rows.append([
+                k + 1, r.flight, r.step, r.riser_height, _num(r.going), r.tread_elevation,
+                r.model_riser_height, _num(r.model_going),
+                _tidy(r.riser_height - r.model_riser_height),
+                _tidy(r.going - r.model_going), r.source,
+            ])
+    return _Table(
+        "Steps",
+        ("Stair", "Flight", "Step", "Riser Height (m)", "Going (m)", "Tread Elevation (m)",
+         "Model Riser Height (m)", "Model Going (m)", "Riser Deviation (m)", "Going Deviation (m)", "Source"),
+        rows,
+        {c: _FINE_FORMAT for c in range(3, 10)},
+    )
+
+
+def _checks(models: Sequence[StairModel], checks) -> _Table:
+    rows = []
+    for k in range(len(models)):
+        for c in tables.checks_for(checks, k):
+            rows.append([
+                k + 1, c["flight"], c["rule_id"], c["status"], _num(c["actual"]), _num(c["uncertainty"]),
+                c["limit_min"], c["limit_max"], c["limit_text"], c["unit"], c["message"], c["clause"],
+            ])
+    return _Table(
+        "Checks",
+        ("Stair", "Flight", "Rule", "Status", "Actual", "Uncertainty (1 sigma)", "Limit Min", "Limit Max", "Limit", "Unit", "Message", "Clause"),
+        rows,
+        {4: _FINE_FORMAT, 5: _FINE_FORMAT, 6: _FINE_FORMAT, 7: _FINE_FORMAT},
+    )
+
+
+def _uncertainties(models: Sequence[StairModel]) -> _Table:
+    rows = []
+    for k, model in enumerate(models):
+        for r in tables.uncertainty_rows(model.measured, model):
+            rows.append([k + 1, r.item, r.quantity, _num(r.value), _num(r.uncertainty), r.support, _num(r.residual), r.unit])
+    return _Table(
+        "Uncertainty",
+        ("Stair", "Item", "Quantity", "Value", "Uncertainty (1 sigma)", "Support (points or steps)", "Residual (RMS)", "Unit"),
+        rows,
+        {3: _FINE_FORMAT, 4: _FINE_FORMAT, 6: _FINE_FORMAT},
+    )
 
 
 def read_parameter_sheet(path: str | os.PathLike, *, sheet: str = "Parameters") -> list[list]:
