@@ -13,6 +13,7 @@ import logging
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -297,7 +298,44 @@ def render_report(
     pairs = figures.stairs_of(list(stairs), list(models))
     xyz = cloud.xyz if cloud is not None else None
     origin = figures.plot_origin(xyz, cloud.offset if cloud is not None else None)
+    plot = _Plot(xyz, lab, origin, max_points, seed)
+    parts = _heading(title, pairs, cloud)
+    if xyz is not None and len(xyz):
+        parts.append("<h2>Classified point cloud</h2>")
+        parts.append(_img(figures.classified_cloud(xyz, lab, max_points=max_points, seed=seed, origin=origin), "classified cloud",
+                          "Every point coloured by its class, from above and from the side (like the thesis's Figure 21)."))
+    if view3d and (models or (xyz is not None and len(xyz))):
+        parts.append(_view3d_section(xyz, lab, models, deviations, origin, view3d_points, seed))
+    for i, (s, m) in enumerate(pairs):
+        deviation = deviations[i] if deviations is not None and i < len(deviations) else None
+        parts += _stair_section(_stair_name(i, s, m), s, m, plot, tables.checks_for(checks, i), deviation)
+    if evaluation is not None:
+        parts += _evaluation_section(evaluation)
+    if timings:
+        parts.append("<h2>Run time</h2>")
+        parts.append(_timings_table(timings))
+    parts.append("</main></body></html>\n")
+    write_text(path, "".join(parts))
+    log.info("wrote %s", path)
 
+
+@dataclass(frozen=True)
+class _Plot:
+    """What the figures of a report draw from: the scan's points (or None), their labels, the plot origin, the subsampling."""
+
+    xyz: np.ndarray | None
+    labels: np.ndarray | None
+    origin: Any
+    max_points: int
+    seed: int
+
+
+def _stair_name(i: int, s: StairParameters | None, m: StairModel | None) -> str:
+    return (m.name if m is not None and m.name else (s.name if s is not None and s.name else f"Staircase {i + 1}"))
+
+
+def _heading(title: str, pairs, cloud: PointCloud | None) -> list[str]:
+    """The page's head, title line and one card per staircase."""
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_e(title)}</title>"
              f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\"><style>{_CSS}</style></head><body><main>"]
     parts.append(f"<h1>{_e(title)}</h1>")
@@ -310,74 +348,74 @@ def render_report(
         risers = sum(f.risers for f in ref.flights) if ref is not None else 0
         st_type = (m.stair_type if m is not None else s.stair_type) if ref is not None else ""
         rise = (tables.total_row(m).height if m is not None else s.total_rise) if ref is not None else math.nan
-        name = (m.name if m is not None and m.name else (s.name if s is not None and s.name else f"Staircase {i + 1}"))
-        cards.append(f'<div class="card">{_e(name)}<b>{_e(st_type)}</b>{n_fl} flights · {risers} risers · rise {_f(rise)} m</div>')
+        cards.append(f'<div class="card">{_e(_stair_name(i, s, m))}<b>{_e(st_type)}</b>{n_fl} flights · {risers} risers · rise {_f(rise)} m</div>')
     if cards:
         parts.append('<div class="cards">' + "".join(cards) + "</div>")
+    return parts
 
-    if xyz is not None and len(xyz):
-        parts.append("<h2>Classified point cloud</h2>")
-        parts.append(_img(figures.classified_cloud(xyz, lab, max_points=max_points, seed=seed, origin=origin), "classified cloud",
-                          "Every point coloured by its class, from above and from the side (like the thesis's Figure 21)."))
-    if view3d and (models or (xyz is not None and len(xyz))):
-        parts.append(_view3d_section(xyz, lab, models, deviations, origin, view3d_points, seed))
 
-    for i, (s, m) in enumerate(pairs):
-        name = (m.name if m is not None and m.name else (s.name if s is not None and s.name else f"Staircase {i + 1}"))
-        parts.append(f"<h2>{_e(name)}</h2>")
-        if m is not None:
-            parts.append(f'<p class="sub">template {_e(m.template)} · {_e(m.stair_type)} · turn {_e(m.turn)} · storeys '
-                         + ", ".join(f"{z:.3f}" for z in m.storey_elevations) + " m</p>")
-        parts.append("<h3>Parameters per flight</h3>")
-        parts.append(_parameter_table(s, m))
-        if s is not None:
-            parts.append("<h3>Measured</h3>")
-            parts.append(_measured_table(s))
-        if m is not None:
-            parts.append(_agreement_table(m))
-        if xyz is not None and s is not None and len(xyz):
-            mask = figures.points_of_stair(xyz, lab, s)
-            if not mask.any() and lab is not None:  # labels missing the stair: fall back to the box
-                mask = figures.points_of_stair(xyz, None, s)
-            sp = xyz[mask]
-            if len(sp):
-                parts.append(_img(figures.z_histogram(sp[:, 2], s), "z histogram",
-                                  "Histogram of the stair points' z coordinates; the landings and floors the extraction found are marked (thesis Figure 10)."))
-                parts.append(_img(figures.flight_parts(sp, s, max_points=min(max_points, 60_000), seed=seed, origin=origin), "flights",
-                                  "The stair split into its flights, part a, b, c … bottom to top (thesis Figure 11)."))
-                parts.append(_img(figures.model_overlay(sp, m, s, max_points=min(max_points, 60_000), seed=seed, origin=origin), "model over points",
-                                  "The fitted model (orange) and the measured steps (green) over the stair points: a developed "
-                                  "elevation along the walking line, and the plan (thesis Figure 15)."))
-            else:
-                parts.append('<p class="sub">No stair points inside this staircase\'s box to plot.</p>')
-        elif s is not None or m is not None:
-            parts.append(_img(figures.model_overlay(np.zeros((0, 3)), m, s), "model", "The fitted model, side and top."))
-        if deviations is not None and i < len(deviations) and deviations[i] is not None and xyz is not None:
-            parts.append(_deviation_section(xyz, s, deviations[i], origin, min(max_points, 60_000), seed))
-        parts.append("<h3>Every step</h3>")
-        parts.append(_steps_table(s, m))
-        parts.append("<h3>Code checks</h3>")
-        parts.append(_checks_table(tables.checks_for(checks, i)))
-        parts.append("<h3>Uncertainty</h3>")
-        parts.append(_uncertainty_table(s, m))
+def _stair_section(name: str, s: StairParameters | None, m: StairModel | None, plot: _Plot, checks: list[dict],
+                   deviation) -> list[str]:
+    """One staircase's heading, tables and figures."""
+    parts = [f"<h2>{_e(name)}</h2>"]
+    if m is not None:
+        parts.append(f'<p class="sub">template {_e(m.template)} · {_e(m.stair_type)} · turn {_e(m.turn)} · storeys '
+                     + ", ".join(f"{z:.3f}" for z in m.storey_elevations) + " m</p>")
+    parts.append("<h3>Parameters per flight</h3>")
+    parts.append(_parameter_table(s, m))
+    if s is not None:
+        parts.append("<h3>Measured</h3>")
+        parts.append(_measured_table(s))
+    if m is not None:
+        parts.append(_agreement_table(m))
+    xyz = plot.xyz
+    if xyz is not None and s is not None and len(xyz):
+        parts += _stair_figures(s, m, plot)
+    elif s is not None or m is not None:
+        parts.append(_img(figures.model_overlay(np.zeros((0, 3)), m, s), "model", "The fitted model, side and top."))
+    if deviation is not None and xyz is not None:
+        parts.append(_deviation_section(xyz, s, deviation, plot.origin, min(plot.max_points, 60_000), plot.seed))
+    parts.append("<h3>Every step</h3>")
+    parts.append(_steps_table(s, m))
+    parts.append("<h3>Code checks</h3>")
+    parts.append(_checks_table(checks))
+    parts.append("<h3>Uncertainty</h3>")
+    parts.append(_uncertainty_table(s, m))
+    return parts
 
-    if evaluation is not None:
-        parts.append("<h2>Evaluation against the truth</h2>")
-        body = [[_e(r.quantity), _e(r.stair), _e(r.flight), _f(r.actual), _f(r.extracted),
-                 _signed(r.deviation, 3), _f(r.abs_deviation)] for r in evaluation.rows]
-        parts.append(_table(("Quantity", "Stair", "Part", "Actual (m)", "Extracted (m)", "Deviation (m)", "|Deviation| (m)"), body, left=3))
-        notes = [f"Mean error {_f(evaluation.mean_error)} m (thesis Table 12)."]
-        bad = evaluation.riser_count_errors
-        if evaluation.risers:
-            notes.append(f"Riser counts right in {len(evaluation.risers) - len(bad)} of {len(evaluation.risers)} flights"
-                         + (": " + ", ".join(f"{s_}/{f_} {e_} found, {a_} actual" for s_, f_, a_, e_ in bad) if bad else "") + ".")
-        if evaluation.unmatched_truth:
-            notes.append("Not found: " + ", ".join(evaluation.unmatched_truth) + ".")
-        parts.append(f'<p class="sub">{_e(" ".join(notes))}</p>')
 
-    if timings:
-        parts.append("<h2>Run time</h2>")
-        parts.append(_timings_table(timings))
-    parts.append("</main></body></html>\n")
-    write_text(path, "".join(parts))
-    log.info("wrote %s", path)
+def _stair_figures(s: StairParameters, m: StairModel | None, plot: _Plot) -> list[str]:
+    """The z histogram, the flights and the model over the stair's points (a note when it has none)."""
+    xyz, lab, origin, seed = plot.xyz, plot.labels, plot.origin, plot.seed
+    mask = figures.points_of_stair(xyz, lab, s)
+    if not mask.any() and lab is not None:  # labels missing the stair: fall back to the box
+        mask = figures.points_of_stair(xyz, None, s)
+    sp = xyz[mask]
+    if not len(sp):
+        return ['<p class="sub">No stair points inside this staircase\'s box to plot.</p>']
+    return [
+        _img(figures.z_histogram(sp[:, 2], s), "z histogram",
+             "Histogram of the stair points' z coordinates; the landings and floors the extraction found are marked (thesis Figure 10)."),
+        _img(figures.flight_parts(sp, s, max_points=min(plot.max_points, 60_000), seed=seed, origin=origin), "flights",
+             "The stair split into its flights, part a, b, c … bottom to top (thesis Figure 11)."),
+        _img(figures.model_overlay(sp, m, s, max_points=min(plot.max_points, 60_000), seed=seed, origin=origin), "model over points",
+             "The fitted model (orange) and the measured steps (green) over the stair points: a developed "
+             "elevation along the walking line, and the plan (thesis Figure 15)."),
+    ]
+
+
+def _evaluation_section(evaluation) -> list[str]:
+    """The deviation table against a truth, with the mean error and the riser counts."""
+    parts = ["<h2>Evaluation against the truth</h2>"]
+    body = [[_e(r.quantity), _e(r.stair), _e(r.flight), _f(r.actual), _f(r.extracted),
+             _signed(r.deviation, 3), _f(r.abs_deviation)] for r in evaluation.rows]
+    parts.append(_table(("Quantity", "Stair", "Part", "Actual (m)", "Extracted (m)", "Deviation (m)", "|Deviation| (m)"), body, left=3))
+    notes = [f"Mean error {_f(evaluation.mean_error)} m (thesis Table 12)."]
+    bad = evaluation.riser_count_errors
+    if evaluation.risers:
+        notes.append(f"Riser counts right in {len(evaluation.risers) - len(bad)} of {len(evaluation.risers)} flights"
+                     + (": " + ", ".join(f"{s_}/{f_} {e_} found, {a_} actual" for s_, f_, a_, e_ in bad) if bad else "") + ".")
+    if evaluation.unmatched_truth:
+        notes.append("Not found: " + ", ".join(evaluation.unmatched_truth) + ".")
+    parts.append(f'<p class="sub">{_e(" ".join(notes))}</p>')
+    return parts

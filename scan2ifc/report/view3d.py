@@ -114,48 +114,13 @@ def view3d_html(
     import plotly.io as pio
 
     origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
-    traces, by_class, by_dev, hidden = [], [], [], set()
+    traces: list = []
+    by_class, hidden = [], set()
     if xyz is not None and len(xyz):
-        idx = subsample(len(xyz), max_points, seed)
-        p = (xyz[idx] - origin).astype(np.float32)
-        lab = labels[idx] if labels is not None else np.zeros(len(idx), dtype=np.int64)
-        for code in sorted(np.unique(lab).tolist()):
-            m = lab == code
-            traces.append(go.Scatter3d(
-                x=p[m, 0], y=p[m, 1], z=p[m, 2], mode="markers", name=f"{_label_name(int(code))} ({int(code)})",
-                marker={"size": 1.5, "color": LABEL_COLOURS.get(int(code), "#444444")}, hoverinfo="name",
-                visible="legendonly" if int(code) in HIDDEN_CLASSES else True))
-            by_class.append(len(traces) - 1)
-            if int(code) in HIDDEN_CLASSES:
-                hidden.add(len(traces) - 1)
+        by_class, hidden = _class_traces(go, traces, xyz, labels, origin, max_points, seed)
     devs = [d for d in (deviations or ()) if d is not None and len(d.index)]
-    if devs and xyz is not None:
-        di = np.concatenate([d.index for d in devs])
-        dv = np.concatenate([d.distance for d in devs]).astype(np.float64)
-        near = np.concatenate([d.element >= 0 for d in devs])
-        di, dv = di[near], dv[near]
-        if len(di):
-            sel = subsample(len(di), max_points, seed)
-            q = (xyz[di[sel]] - origin).astype(np.float32)
-            mm = (1000.0 * dv[sel]).astype(np.float32)
-            lim = float(max(5.0, np.percentile(np.abs(mm), 95)))  # as the heat map's
-            traces.append(go.Scatter3d(
-                x=q[:, 0], y=q[:, 1], z=q[:, 2], mode="markers", name="deviation (mm)", visible=False,
-                marker={"size": 2, "color": mm, "colorscale": "RdBu", "reversescale": True, "cmin": -lim, "cmax": lim,
-                        "colorbar": {"title": {"text": "mm"}, "thickness": 14}},
-                hovertemplate="%{marker.color:.1f} mm<extra></extra>"))
-            by_dev.append(len(traces) - 1)
-    mesh_ids = []
-    for mi, model in enumerate(models):
-        v, t, kinds = model_mesh(model)
-        if not len(t):
-            continue
-        v = (v - origin).astype(np.float32)
-        traces.append(go.Mesh3d(
-            x=v[:, 0], y=v[:, 1], z=v[:, 2], i=t[:, 0], j=t[:, 1], k=t[:, 2],
-            facecolor=[MESH_COLOURS.get(k, "#999999") for k in kinds], opacity=0.45, flatshading=True,
-            name=f"{model.name or f'stair {mi + 1}'} (model)", showlegend=True, hoverinfo="name"))
-        mesh_ids.append(len(traces) - 1)
+    by_dev = _deviation_traces(go, traces, xyz, devs, origin, max_points, seed) if devs and xyz is not None else []
+    mesh_ids = _mesh_traces(go, traces, models, origin)
     fig = go.Figure(traces)
 
     def visible(on):
@@ -179,3 +144,59 @@ def view3d_html(
     post = f"document.getElementById('{div_id}').setAttribute('data-drawn', '1');"
     return pio.to_html(fig, include_plotlyjs=True, full_html=False, div_id=div_id, post_script=post,
                        config={"displaylogo": False, "responsive": True})
+
+
+def _class_traces(go, traces: list, xyz: np.ndarray, labels, origin: np.ndarray, max_points: int,
+                  seed: int) -> tuple[list[int], set[int]]:
+    """One point trace per class (appended to ``traces``): their indices, and those hidden at first."""
+    by_class, hidden = [], set()
+    idx = subsample(len(xyz), max_points, seed)
+    p = (xyz[idx] - origin).astype(np.float32)
+    lab = labels[idx] if labels is not None else np.zeros(len(idx), dtype=np.int64)
+    for code in sorted(np.unique(lab).tolist()):
+        m = lab == code
+        traces.append(go.Scatter3d(
+            x=p[m, 0], y=p[m, 1], z=p[m, 2], mode="markers", name=f"{_label_name(int(code))} ({int(code)})",
+            marker={"size": 1.5, "color": LABEL_COLOURS.get(int(code), "#444444")}, hoverinfo="name",
+            visible="legendonly" if int(code) in HIDDEN_CLASSES else True))
+        by_class.append(len(traces) - 1)
+        if int(code) in HIDDEN_CLASSES:
+            hidden.add(len(traces) - 1)
+    return by_class, hidden
+
+
+def _deviation_traces(go, traces: list, xyz: np.ndarray, devs: Sequence, origin: np.ndarray, max_points: int,
+                      seed: int) -> list[int]:
+    """The points near a model coloured by their deviation (appended to ``traces``, hidden): its index, if any."""
+    di = np.concatenate([d.index for d in devs])
+    dv = np.concatenate([d.distance for d in devs]).astype(np.float64)
+    near = np.concatenate([d.element >= 0 for d in devs])
+    di, dv = di[near], dv[near]
+    if not len(di):
+        return []
+    sel = subsample(len(di), max_points, seed)
+    q = (xyz[di[sel]] - origin).astype(np.float32)
+    mm = (1000.0 * dv[sel]).astype(np.float32)
+    lim = float(max(5.0, np.percentile(np.abs(mm), 95)))  # as the heat map's
+    traces.append(go.Scatter3d(
+        x=q[:, 0], y=q[:, 1], z=q[:, 2], mode="markers", name="deviation (mm)", visible=False,
+        marker={"size": 2, "color": mm, "colorscale": "RdBu", "reversescale": True, "cmin": -lim, "cmax": lim,
+                "colorbar": {"title": {"text": "mm"}, "thickness": 14}},
+        hovertemplate="%{marker.color:.1f} mm<extra></extra>"))
+    return [len(traces) - 1]
+
+
+def _mesh_traces(go, traces: list, models: Sequence[StairModel], origin: np.ndarray) -> list[int]:
+    """One mesh per model (appended to ``traces``): their indices."""
+    mesh_ids = []
+    for mi, model in enumerate(models):
+        v, t, kinds = model_mesh(model)
+        if not len(t):
+            continue
+        v = (v - origin).astype(np.float32)
+        traces.append(go.Mesh3d(
+            x=v[:, 0], y=v[:, 1], z=v[:, 2], i=t[:, 0], j=t[:, 1], k=t[:, 2],
+            facecolor=[MESH_COLOURS.get(k, "#999999") for k in kinds], opacity=0.45, flatshading=True,
+            name=f"{model.name or f'stair {mi + 1}'} (model)", showlegend=True, hoverinfo="name"))
+        mesh_ids.append(len(traces) - 1)
+    return mesh_ids
