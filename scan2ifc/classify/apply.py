@@ -97,18 +97,42 @@ def classify_cloud(
     """
     check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
     check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "classify_cloud", "None or a float in (0, inf)", smooth_radius)
-    if model is None:
-        model = load_default_model()
-    elif isinstance(model, (str, Path)):
-        model = load_model(model)
-    if not hasattr(model, "ensemble_"):
-        raise ModelError("classify_cloud: the classifier is not fitted")
+    model = _fitted_model(model)
     own = (getattr(model, "metadata_", None) or {}).get("smooth_radius")
     if smooth is None:
         smooth = own is not None
     if smooth_radius is None:
         smooth_radius = float(own) if own else 0.1
     notice_if_cold()
+    vf = _representative_features(cloud, model, voxel_size)
+    if smooth or proba:
+        lab, p = _label_by_probability(model, vf, smooth=smooth, smooth_radius=smooth_radius, proba=proba,
+                                       exact_votes=exact_votes)
+    else:  # labels only: the forest's walk may stop once each winner is settled
+        p = None
+        lab = model.predict(vf.features) if len(vf.points) else np.zeros(0, np.uint8)
+    if vf.inverse is not None:
+        lab = lab[vf.inverse]
+        p = p[vf.inverse] if proba else None
+    elif not proba:
+        p = None
+    log.info("classified %d points (%d representatives)", len(cloud), len(vf.points))
+    return Classification(lab.astype(np.uint8), p, tuple(int(c) for c in model.classes_))
+
+
+def _fitted_model(model: PointClassifier | str | Path | None) -> PointClassifier:
+    """The classifier itself: the default one for None, read from a path, checked to be fitted."""
+    if model is None:
+        model = load_default_model()
+    elif isinstance(model, (str, Path)):
+        model = load_model(model)
+    if not hasattr(model, "ensemble_"):
+        raise ModelError("classify_cloud: the classifier is not fitted")
+    return model
+
+
+def _representative_features(cloud: PointCloud, model: PointClassifier, voxel_size: float | None):
+    """The model's features on the cloud's representatives, with the names the model was trained on."""
     from ..features import compute_voxel_features
 
     cfg = model_feature_config(model)
@@ -120,36 +144,31 @@ def classify_cloud(
         raise ModelError(f"classify_cloud: the model's feature settings are not supported ({exc})") from None
     if vf.features.names != model.feature_names_in_:
         raise ModelError(feature_mismatch(model.feature_names_in_, vf.features.names))
-    classes = tuple(int(c) for c in model.classes_)
-    if smooth or proba:
-        if proba or exact_votes:
-            p = model.predict_proba(vf.features)
-        else:
-            # the walk stops once a representative's winner is settled, and its votes
-            # so far estimate its probabilities; the unsettled ones, whose labels
-            # smoothing is there to decide, walk every tree
-            _, p = model.predict_votes(vf.features)
-        if smooth and not proba:
-            # labels only: the winners of the smoothed probabilities, which
-            # skips the mean wherever the neighbourhood agrees already
-            from .smooth import smooth_winners
+    return vf
 
-            win = smooth_winners(vf.points, p, smooth_radius)
-        else:
-            if smooth:
-                p = _smooth(vf.points, p, smooth_radius)
-            win = np.argmax(p, axis=1)
-        lab = model.classes_[win] if len(p) else np.zeros(0, np.uint8)
-    else:  # labels only: the forest's walk may stop once each winner is settled
-        p = None
-        lab = model.predict(vf.features) if len(vf.points) else np.zeros(0, np.uint8)
-    if vf.inverse is not None:
-        lab = lab[vf.inverse]
-        p = p[vf.inverse] if proba else None
-    elif not proba:
-        p = None
-    log.info("classified %d points (%d representatives)", len(cloud), len(vf.points))
-    return Classification(lab.astype(np.uint8), p, classes)
+
+def _label_by_probability(model: PointClassifier, vf, *, smooth: bool, smooth_radius: float, proba: bool,
+                          exact_votes: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Labels (and probabilities) of the representatives through the class probabilities, smoothed or not."""
+    if proba or exact_votes:
+        p = model.predict_proba(vf.features)
+    else:
+        # the walk stops once a representative's winner is settled, and its votes
+        # so far estimate its probabilities; the unsettled ones, whose labels
+        # smoothing is there to decide, walk every tree
+        _, p = model.predict_votes(vf.features)
+    if smooth and not proba:
+        # labels only: the winners of the smoothed probabilities, which
+        # skips the mean wherever the neighbourhood agrees already
+        from .smooth import smooth_winners
+
+        win = smooth_winners(vf.points, p, smooth_radius)
+    else:
+        if smooth:
+            p = _smooth(vf.points, p, smooth_radius)
+        win = np.argmax(p, axis=1)
+    lab = model.classes_[win] if len(p) else np.zeros(0, np.uint8)
+    return lab, p
 
 
 def _smooth(points, p, radius):

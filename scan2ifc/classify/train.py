@@ -146,26 +146,11 @@ def _subsample(n: int, k: int | None, rng) -> np.ndarray:
 
 
 def train_model(
-    sources,
-    *,
-    label_field: str = "label",
-    label_map: dict | str | None = None,
-    split: str = "scene",
-    test_size: float = 0.2,
-    test_sources=None,
-    estimator: str = "random_forest",
-    n_estimators: int = 40,
-    max_depth: int | None = 20,
-    min_samples_leaf: int = 3,
-    class_weight: str | None = None,
-    class_balance: float = 0.0,
-    point_weight: float = 0.0,
-    max_train_rows: int | None = 600_000,
-    smooth_radius: float | None = None,
-    feature_config: dict | None = None,
-    random_state: int = 0,
-    n_jobs: int | None = None,
-    scenes: list | None = None,
+    sources, *, label_field: str = "label", label_map: dict | str | None = None, split: str = "scene",
+    test_size: float = 0.2, test_sources=None, estimator: str = "random_forest", n_estimators: int = 40,
+    max_depth: int | None = 20, min_samples_leaf: int = 3, class_weight: str | None = None, class_balance: float = 0.0,
+    point_weight: float = 0.0, max_train_rows: int | None = 600_000, smooth_radius: float | None = None,
+    feature_config: dict | None = None, random_state: int = 0, n_jobs: int | None = None, scenes: list | None = None,
     read_options: dict | None = None,
 ) -> TrainResult:
     """Train a classifier on labelled clouds and score it on held-out data.
@@ -218,34 +203,73 @@ def train_model(
     TrainResult
     """
     t0 = time.perf_counter()
+    _check_train_settings(split=split, test_size=test_size, class_balance=class_balance, smooth_radius=smooth_radius,
+                          point_weight=point_weight)
+    if isinstance(label_map, str):
+        label_map = parse_label_map(label_map)
+    rng = np.random.default_rng(random_state)
+    prepare = {"label_field": label_field, "label_map": label_map, "feature_config": feature_config,
+               "read_options": read_options}
+    scenes, test_scenes = _labelled_scenes(sources, scenes, test_sources, prepare)
+    held = _hold_out(scenes, test_scenes, split=split, test_size=test_size, explicit=test_sources is not None, rng=rng)
+    forest = {"n_estimators": n_estimators, "max_depth": max_depth, "min_samples_leaf": min_samples_leaf,
+              "class_weight": class_weight, "random_state": random_state, "n_jobs": n_jobs}
+    model, n_rows = _fit_classifier(held, _subsampled_rows(held.train_rows, max_train_rows, rng), estimator, forest,
+                                    label_map=label_map, split=split, class_balance=class_balance,
+                                    point_weight=point_weight, smooth_radius=smooth_radius)
+    metrics = _held_out_metrics(model, held.test_parts, smooth_radius)
+    metrics["split"] = split
+    metrics["test_scenes"] = [s.name for s in held.test_scenes]
+    model.metadata_["held_out"] = {k: metrics[k] for k in ("accuracy", "stair_instance", "mean_iou") if k in metrics}
+    return TrainResult(model, metrics, tuple(s.name for s in held.scenes), tuple(s.name for s in held.test_scenes), split,
+                       n_rows, time.perf_counter() - t0)
+
+
+def _check_train_settings(*, split, test_size, class_balance, smooth_radius, point_weight) -> None:
     check_param(split in ("scene", "points"), "split", "train_model", "'scene' or 'points'", split)
     check_param(0 < test_size < 1, "test_size", "train_model", "a float in (0, 1)", test_size)
     check_param(0 <= class_balance <= 1, "class_balance", "train_model", "a float in [0, 1]", class_balance)
     check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "train_model", "None or a float in (0, inf)", smooth_radius)
     check_param(0 <= point_weight <= 1, "point_weight", "train_model", "a float in [0, 1]", point_weight)
-    if isinstance(label_map, str):
-        label_map = parse_label_map(label_map)
-    rng = np.random.default_rng(random_state)
+
+
+def _labelled_scenes(sources, scenes, test_sources, prepare: dict) -> tuple[list[LabelledScene], list[LabelledScene]]:
+    """The training scenes and the explicit held-out ones, prepared, all with the same features."""
     if scenes is None:
         from ..progress import progress
 
-        scenes = [prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config,
-                                read_options=read_options)
-                  for s in progress(list(sources), "features")]
+        scenes = [prepare_scene(s, **prepare) for s in progress(list(sources), "features")]
     test_scenes = []
     if test_sources is not None:
-        test_scenes = [s if isinstance(s, LabelledScene) else
-                       prepare_scene(s, label_field=label_field, label_map=label_map, feature_config=feature_config,
-                                     read_options=read_options)
-                       for s in test_sources]
+        test_scenes = [s if isinstance(s, LabelledScene) else prepare_scene(s, **prepare) for s in test_sources]
     if not scenes:
         raise ParameterError("train_model needs at least one labelled scene")
     names = scenes[0].features.names
     for s in scenes + test_scenes:
         if s.features.names != names:
             raise ParameterError(f"{s.name}: its features differ from the other scenes' (use one feature_config)")
+    return scenes, test_scenes
+
+
+@dataclass(frozen=True, eq=False)
+class _HeldOut:
+    """The split of the labelled scenes into training and held-out data.
+
+    scenes, test_scenes : the scenes trained on and those held out whole
+    train_rows : (scene, representative rows) trained on, per training scene
+    test_parts : (scene, representative rows) scored, per scene; rows None: the whole scene
+    """
+
+    scenes: list
+    test_scenes: list
+    train_rows: list
+    test_parts: list
+
+
+def _hold_out(scenes, test_scenes, *, split: str, test_size: float, explicit: bool, rng) -> _HeldOut:
+    """Hold out whole scenes, or a random share of every scene's representatives (``explicit``: the given test scenes)."""
     train_rows, test_parts = [], []
-    if split == "scene" and test_sources is None:
+    if split == "scene" and not explicit:
         if len(scenes) < 2:
             raise ParameterError("split='scene' needs at least 2 labelled scenes (or use split='points')")
         k = max(1, int(math.ceil(test_size * len(scenes))))
@@ -254,7 +278,7 @@ def train_model(
         scenes = [s for i, s in enumerate(scenes) if i not in held]
     for s in scenes:
         valid = np.flatnonzero(s.rep_labels > 0)
-        if split == "points" and test_sources is None:
+        if split == "points" and not explicit:
             perm = rng.permutation(valid)
             nt = int(round(test_size * len(valid)))
             test_rows, valid = np.sort(perm[:nt]), np.sort(perm[nt:])
@@ -262,16 +286,44 @@ def train_model(
         train_rows.append((s, valid))
     for s in test_scenes:
         test_parts.append((s, None))
+    return _HeldOut(scenes, test_scenes, train_rows, test_parts)
+
+
+def _subsampled_rows(train_rows, max_train_rows: int | None, rng) -> list:
+    """Every scene's training rows, cut to a random ``max_train_rows`` of them all."""
     # the subsample is drawn over all training rows at once, then each scene
     # gives only its chosen rows: the full feature matrix is never copied
     sizes = np.array([len(r) for _, r in train_rows])
     keep = _subsample(int(sizes.sum()), max_train_rows, rng)
     bounds = np.concatenate([[0], np.cumsum(sizes)])
-    train_rows = [(s, r[keep[(keep >= a) & (keep < b)] - a]) for (s, r), a, b in zip(train_rows, bounds[:-1], bounds[1:])]
+    return [(s, r[keep[(keep >= a) & (keep < b)] - a]) for (s, r), a, b in zip(train_rows, bounds[:-1], bounds[1:])]
+
+
+def _fit_classifier(held: _HeldOut, train_rows, estimator: str, forest: dict, *, label_map, split: str,
+                    class_balance: float, point_weight: float, smooth_radius: float | None) -> tuple[PointClassifier, int]:
+    """The classifier fitted on the training rows, with what it was trained on in its metadata; and the rows' number."""
+    from ..types import FeatureTable
+
     X = np.concatenate([s.features.values[r] for s, r in train_rows])
     y = np.concatenate([s.rep_labels[r] for s, r in train_rows])
     if len(np.unique(y)) < 2:
         raise ParameterError("the training scenes hold fewer than 2 labelled classes")
+    w = _row_weights(train_rows, y, point_weight=point_weight, class_balance=class_balance)
+    model = PointClassifier(estimator, **forest)
+    log.info("training %s on %d rows of %d features", estimator, len(y), X.shape[1])
+    model.fit(FeatureTable(X, held.scenes[0].features.names), y, sample_weight=w, feature_config=held.scenes[0].config,
+              label_map=label_map or {},
+              metadata={"train_scenes": [s.name for s in held.scenes], "test_scenes": [s.name for s, _ in held.test_parts],
+                        "split": split, "n_train_rows": int(len(y)), "class_balance": float(class_balance),
+                        "point_weight": float(point_weight)})
+    del X
+    if smooth_radius is not None:
+        model.metadata_["smooth_radius"] = float(smooth_radius)
+    return model, int(len(y))
+
+
+def _row_weights(train_rows, y: np.ndarray, *, point_weight: float, class_balance: float) -> np.ndarray | None:
+    """Sample weights of the training rows (mean 1), or None when every row counts alike."""
     w = None
     if point_weight > 0:
         w = np.concatenate([(np.bincount(s.inverse, minlength=len(s.rep_labels))[r] if s.inverse is not None
@@ -282,50 +334,39 @@ def train_model(
         w = cw[inv] if w is None else w * cw[inv]
     if w is not None:
         w = w * (len(w) / w.sum())  # mean 1: only the ratios between rows matter
-    from ..types import FeatureTable
+    return w
 
-    model = PointClassifier(estimator, n_estimators=n_estimators, max_depth=max_depth,
-                            min_samples_leaf=min_samples_leaf, class_weight=class_weight,
-                            random_state=random_state, n_jobs=n_jobs)
-    log.info("training %s on %d rows of %d features", estimator, len(y), X.shape[1])
-    model.fit(FeatureTable(X, names), y, sample_weight=w, feature_config=scenes[0].config, label_map=label_map or {},
-              metadata={"train_scenes": [s.name for s in scenes], "test_scenes": [s.name for s, _ in test_parts],
-                        "split": split, "n_train_rows": int(len(y)), "class_balance": float(class_balance),
-                        "point_weight": float(point_weight)})
-    del X
-    if smooth_radius is not None:
-        model.metadata_["smooth_radius"] = float(smooth_radius)
-    # held-out evaluation, per original point
+
+def _held_out_metrics(model: PointClassifier, test_parts, smooth_radius: float | None) -> dict:
+    """Held-out evaluation, per original point (of the scored rows' representatives)."""
     yt, yp = [], []
     for s, rows in test_parts:
-        if smooth_radius is not None and s.points is not None:
-            from .smooth import smooth_probabilities
-
-            # (the votes classify_cloud smooths, so these metrics are what it gives)
-            p = smooth_probabilities(s.points, model.predict_votes(s.features)[1], smooth_radius)
-            pred_rep = model.classes_[np.argmax(p, axis=1)]
-        else:
-            pred_rep = model.predict(s.features)
-        if s.inverse is None:
-            pts = np.arange(len(s.point_labels)) if rows is None else rows
-            t, p = s.point_labels[pts], pred_rep[pts]
-        else:
-            if rows is None:
-                t, p = s.point_labels, pred_rep[s.inverse]
-            else:
-                sel = np.zeros(len(s.rep_labels), bool)
-                sel[rows] = True
-                m = sel[s.inverse]
-                t, p = s.point_labels[m], pred_rep[s.inverse[m]]
+        t, p = _held_out_labels(model, s, rows, smooth_radius)
         ok = t > 0
         yt.append(t[ok])
         yp.append(p[ok])
-    metrics = evaluate(np.concatenate(yt), np.concatenate(yp), model.classes_) if yt else {}
-    metrics["split"] = split
-    metrics["test_scenes"] = [s.name for s in test_scenes]
-    model.metadata_["held_out"] = {k: metrics[k] for k in ("accuracy", "stair_instance", "mean_iou") if k in metrics}
-    return TrainResult(model, metrics, tuple(s.name for s in scenes), tuple(s.name for s in test_scenes), split,
-                       int(len(y)), time.perf_counter() - t0)
+    return evaluate(np.concatenate(yt), np.concatenate(yp), model.classes_) if yt else {}
+
+
+def _held_out_labels(model: PointClassifier, s: LabelledScene, rows, smooth_radius: float | None):
+    """(truth, prediction) of the original points of a held-out scene or of its held-out rows."""
+    if smooth_radius is not None and s.points is not None:
+        from .smooth import smooth_probabilities
+
+        # (the votes classify_cloud smooths, so these metrics are what it gives)
+        p = smooth_probabilities(s.points, model.predict_votes(s.features)[1], smooth_radius)
+        pred_rep = model.classes_[np.argmax(p, axis=1)]
+    else:
+        pred_rep = model.predict(s.features)
+    if s.inverse is None:
+        pts = np.arange(len(s.point_labels)) if rows is None else rows
+        return s.point_labels[pts], pred_rep[pts]
+    if rows is None:
+        return s.point_labels, pred_rep[s.inverse]
+    sel = np.zeros(len(s.rep_labels), bool)
+    sel[rows] = True
+    m = sel[s.inverse]
+    return s.point_labels[m], pred_rep[s.inverse[m]]
 
 
 def train_to_files(sources, output, *, report=None, png=None, **kwargs) -> TrainResult:

@@ -379,7 +379,7 @@ def _reorient_to_free_space(out, names, z, ref_z, floor_z, ceil_z, above, below,
                       np.float32(cap if cap is not None else 0.0))
 
 
-def compute_voxel_features(  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
+def compute_voxel_features(
     cloud: PointCloud,
     *,
     radii=DEFAULT_RADII,
@@ -407,12 +407,7 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
     radii = tuple(float(r) for r in radii) if isinstance(radii, (tuple, list)) else radii
     features = tuple(features)
     _validate(radii, k, voxel_size, voxels_per_radius, column_size, column_quantile, flag_tolerance, orient, features)
-    check_param(isinstance(chunk_size, int) and chunk_size > 0, "chunk_size", _FUNC, "an int in [1, inf)", chunk_size)
-    check_param(isinstance(gap_column_size, (int, float)) and gap_column_size > 0, "gap_column_size", _FUNC, "a float in (0, inf)", gap_column_size)
-    check_param(isinstance(gap_tolerance, (int, float)) and gap_tolerance >= 0, "gap_tolerance", _FUNC, "a float in [0, inf)", gap_tolerance)
-    check_param(isinstance(gap_cap, (int, float)) and gap_cap > 0, "gap_cap", _FUNC, "a float in (0, inf)", gap_cap)
-    check_param(coarse_radius is None or (isinstance(coarse_radius, (int, float)) and coarse_radius > 0),
-                "coarse_radius", _FUNC, "None or a float in (0, inf)", coarse_radius)
+    _validate_voxel_settings(chunk_size, gap_column_size, gap_tolerance, gap_cap, coarse_radius)
     config = dict(
         radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
         column_size=float(column_size), column_quantile=float(column_quantile),
@@ -429,6 +424,59 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
     origin, top, finite = K.bounds3(xyz)
     if not finite:
         raise ParameterError(f"{cloud.source or 'cloud'}: has non-finite coordinates; drop them before computing features")
+    reps = _representatives(xyz, origin, top, radii, voxel_size, voxels_per_radius)
+    B = reps.points
+    m = len(B)
+    out = np.zeros((m, len(names)), np.float32)
+    if orient in ("column", "space", "open") or "height_above_floor" in features or "height_below_ceiling" in features:
+        floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
+    else:  # nothing reads them: skip the columns' sort
+        floor_z = ceil_z = None
+    if orient in ("column", "space", "open"):
+        ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
+    else:
+        ref_z = np.full(m, B[:, 2].astype(np.float64).mean(), np.float32)
+    wants = _ColumnWants.of(features, orient)
+    # the smallest scale's verticality and planarity tell which representatives
+    # lie on horizontal surfaces (for the gaps and the sandwich) and on vertical
+    # ones (for the runs)
+    aux = np.zeros((m if wants.aux else 1, 2), np.float32)
+    col = _scale_features(reps, ref_z, out, aux, wants.aux, radii=radii, k=k, voxels_per_radius=voxels_per_radius,
+                          flag_tolerance=flag_tolerance, coarse_radius=coarse_radius, features=features,
+                          chunk_size=chunk_size)
+    columns = _Columns(floor_z, ceil_z, ref_z)
+    _column_features(B, out, col, names, columns, aux, wants, orient=orient, features=features, radii=radii,
+                     gap_column_size=gap_column_size, gap_tolerance=gap_tolerance, gap_cap=gap_cap)
+    return VoxelFeatures(FeatureTable(out, names), B, reps.inverse, origin, config)
+
+
+def _validate_voxel_settings(chunk_size, gap_column_size, gap_tolerance, gap_cap, coarse_radius) -> None:
+    check_param(isinstance(chunk_size, int) and chunk_size > 0, "chunk_size", _FUNC, "an int in [1, inf)", chunk_size)
+    check_param(isinstance(gap_column_size, (int, float)) and gap_column_size > 0, "gap_column_size", _FUNC, "a float in (0, inf)", gap_column_size)
+    check_param(isinstance(gap_tolerance, (int, float)) and gap_tolerance >= 0, "gap_tolerance", _FUNC, "a float in [0, inf)", gap_tolerance)
+    check_param(isinstance(gap_cap, (int, float)) and gap_cap > 0, "gap_cap", _FUNC, "a float in (0, inf)", gap_cap)
+    check_param(coarse_radius is None or (isinstance(coarse_radius, (int, float)) and coarse_radius > 0),
+                "coarse_radius", _FUNC, "None or a float in (0, inf)", coarse_radius)
+
+
+@dataclass(frozen=True)
+class _Representatives:
+    """The points features are computed at.
+
+    points : (m, 3) float32, metres from the cloud's lowest corner
+    inverse : (n,) int64, the representative of every input point
+    weights : (m,) float32, original points per representative
+    base : float or None, the voxel side (None: the points themselves, in spatial order)
+    """
+
+    points: np.ndarray
+    inverse: np.ndarray
+    weights: np.ndarray
+    base: float | None
+
+
+def _representatives(xyz, origin, top, radii, voxel_size, voxels_per_radius) -> _Representatives:
+    n = len(xyz)
     base = voxel_size
     if base is None and voxels_per_radius is not None:
         base = min(radii) / voxels_per_radius
@@ -447,28 +495,45 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
         inverse[order] = np.arange(n)
         del order
         BW = np.ones(n, np.float32)
-    m = len(B)
-    out = np.zeros((m, len(names)), np.float32)
-    if orient in ("column", "space", "open") or "height_above_floor" in features or "height_below_ceiling" in features:
-        floor_z, ceil_z = _column_bounds(B, column_size, column_quantile)
-    else:  # nothing reads them: skip the columns' sort
-        floor_z = ceil_z = None
-    if orient in ("column", "space", "open"):
-        ref_z = (0.5 * (floor_z.astype(np.float64) + ceil_z)).astype(np.float32)
-    else:
-        ref_z = np.full(m, B[:, 2].astype(np.float64).mean(), np.float32)
-    col = 0
+    return _Representatives(B, inverse, BW, base)
+
+
+@dataclass(frozen=True)
+class _ColumnWants:
+    """Which of the column descriptors a selection needs (and so whether the smallest scale's flags are kept)."""
+
+    gaps: bool
+    runs: bool
+    sandwich: bool
+
+    @classmethod
+    def of(cls, features, orient: str) -> _ColumnWants:
+        # "space" needs the gaps to find the free space around each point
+        return cls(gaps="gap_above" in features or "gap_below" in features or orient in ("space", "open"),
+                   runs=any(f in features for f in RUN_FEATURES),
+                   sandwich=any(f in features for f in SURFACE_FEATURES))
+
+    @property
+    def aux(self) -> bool:
+        return self.gaps or self.runs or self.sandwich
+
+
+@dataclass(frozen=True)
+class _Columns:
+    """Per representative: the robust floor below and ceiling above (or None), and the reference height of the normals."""
+
+    floor_z: np.ndarray | None
+    ceil_z: np.ndarray | None
+    ref_z: np.ndarray
+
+
+def _scale_features(reps: _Representatives, ref_z, out, aux, want_aux: bool, *, radii, k, voxels_per_radius, flag_tolerance,
+                    coarse_radius, features, chunk_size) -> int:
+    """The per-scale descriptors into ``out`` (and the smallest scale's flags into ``aux``); the next free column."""
     from ..progress import progress
 
-    # "space" needs the gaps to find the free space around each point
-    want_gaps = "gap_above" in features or "gap_below" in features or orient in ("space", "open")
-    want_runs = any(f in features for f in RUN_FEATURES)
-    want_sandwich = any(f in features for f in SURFACE_FEATURES)
-    want_aux = want_gaps or want_runs or want_sandwich
-    # the smallest scale's verticality and planarity tell which representatives
-    # lie on horizontal surfaces (for the gaps and the sandwich) and on vertical
-    # ones (for the runs)
-    aux = np.zeros((m if want_aux else 1, 2), np.float32)
+    B, BW, base = reps.points, reps.weights, reps.base
+    col = 0
     for _i, r in enumerate(progress(radii, "features")):
         cols = np.full(K.N_RAW, -1, np.int64)
         for j, f in enumerate(SCALE_FEATURES):
@@ -486,41 +551,53 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
             level_w = np.bincount(lv.inverse, weights=BW, minlength=len(level)).astype(np.float32)
             del lv
         if coarse_radius is not None and r >= coarse_radius * 0.999 and level_inv is not None and aux_cols.max() < 0:
-            # a wide scale changes little between neighbouring representatives:
-            # describe the scale's own voxel centroids (about
-            # (r / v / base)^2 times fewer on a surface) and give every
-            # representative its voxel's row (its normal is oriented against
-            # the voxel's mean reference; the free-space flip below then acts
-            # per representative, which differs only within a voxel of the
-            # reference height, where the normals are horizontal anyway)
-            sel = cols >= 0
-            lcols = np.where(sel, np.cumsum(sel) - 1, -1).astype(np.int64)
-            lref = (np.bincount(level_inv, weights=ref_z.astype(np.float64) * BW, minlength=len(level))
-                    / np.maximum(level_w, 1e-12)).astype(np.float32)
-            lout = np.zeros((len(level), int(sel.sum())), np.float32)
-            if k is None:
-                _radius_scale(level, level_w, level, r, lref, flag_tolerance, lout, lcols, aux, aux_cols)
-            else:
-                _knn_scale(L=level, LW=level_w, Q=level, k=k, ref_z=lref, flag_tol=flag_tolerance, out=lout,
-                    cols=lcols, chunk_size=chunk_size, aux=aux, aux_cols=aux_cols)
-            out[:, cols[sel]] = np.take(lout, level_inv, axis=0)
-            del lout, lref
+            _coarse_scale(level, level_w, level_inv, BW, r, ref_z, out, cols, aux, aux_cols, k=k,
+                          flag_tolerance=flag_tolerance, chunk_size=chunk_size)
         elif k is None:
             _radius_scale(level, level_w, B, r, ref_z, flag_tolerance, out, cols, aux, aux_cols)
         else:
             _knn_scale(L=level, LW=level_w, Q=B, k=k, ref_z=ref_z, flag_tol=flag_tolerance, out=out,
                 cols=cols, chunk_size=chunk_size, aux=aux, aux_cols=aux_cols)
+    return col
+
+
+def _coarse_scale(level, level_w, level_inv, BW, r, ref_z, out, cols, aux, aux_cols, *, k, flag_tolerance, chunk_size) -> None:
+    # a wide scale changes little between neighbouring representatives:
+    # describe the scale's own voxel centroids (about
+    # (r / v / base)^2 times fewer on a surface) and give every
+    # representative its voxel's row (its normal is oriented against
+    # the voxel's mean reference; the free-space flip below then acts
+    # per representative, which differs only within a voxel of the
+    # reference height, where the normals are horizontal anyway)
+    sel = cols >= 0
+    lcols = np.where(sel, np.cumsum(sel) - 1, -1).astype(np.int64)
+    lref = (np.bincount(level_inv, weights=ref_z.astype(np.float64) * BW, minlength=len(level))
+            / np.maximum(level_w, 1e-12)).astype(np.float32)
+    lout = np.zeros((len(level), int(sel.sum())), np.float32)
+    if k is None:
+        _radius_scale(level, level_w, level, r, lref, flag_tolerance, lout, lcols, aux, aux_cols)
+    else:
+        _knn_scale(L=level, LW=level_w, Q=level, k=k, ref_z=lref, flag_tol=flag_tolerance, out=lout,
+            cols=lcols, chunk_size=chunk_size, aux=aux, aux_cols=aux_cols)
+    out[:, cols[sel]] = np.take(lout, level_inv, axis=0)
+    del lout, lref
+
+
+def _column_features(B, out, col: int, names, columns: _Columns, aux, wants: _ColumnWants, *, orient, features, radii,
+                     gap_column_size, gap_tolerance, gap_cap) -> None:
+    """The descriptors of every representative's xy column into ``out`` from column ``col`` on (and the free-space flip)."""
+    floor_z, ceil_z = columns.floor_z, columns.ceil_z
     if "height_above_floor" in features:
         out[:, col] = B[:, 2] - floor_z
         col += 1
     if "height_below_ceiling" in features:
         out[:, col] = ceil_z - B[:, 2]
         col += 1
-    surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY) if want_aux else None
-    if want_gaps:
+    surface = (aux[:, 0] < HORIZONTAL_VERTICALITY) & (aux[:, 1] > HORIZONTAL_PLANARITY) if wants.aux else None
+    if wants.gaps:
         above, below = _column_gaps(B, surface, gap_column_size, gap_tolerance, gap_cap)
         if orient in ("space", "open"):
-            _reorient_to_free_space(out, names, B[:, 2], ref_z, floor_z, ceil_z, above, below,
+            _reorient_to_free_space(out, names, B[:, 2], columns.ref_z, floor_z, ceil_z, above, below,
                                     cap=np.float32(gap_cap) if orient == "open" else None)
         if "gap_above" in features:
             out[:, col] = above
@@ -528,14 +605,14 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
         if "gap_below" in features:
             out[:, col] = below
             col += 1
-    if want_runs:
+    if wants.runs:
         runs = vertical_runs(B, aux[:, 0] > VERTICAL)
         for j, f in enumerate(RUN_FEATURES):
             if f in features:
                 out[:, col] = runs[:, j]
                 col += 1
         del runs
-    if want_sandwich:
+    if wants.sandwich:
         # the normals point away from the free space: a floor's down, a ceiling's up
         nz = out[:, names.index("normal_z" + scale_suffix(min(radii)))]
         share = surface_sandwich(B, surface & (nz < 0), surface & (nz > 0))
@@ -544,26 +621,13 @@ def compute_voxel_features(  # noqa: C901  (a long function from before the limi
                 out[:, col] = share[:, j]
                 col += 1
         del share
-    return VoxelFeatures(FeatureTable(out, names), B, inverse, origin, config)
 
 
 def compute_features(
-    cloud: PointCloud,
-    *,
-    radii=DEFAULT_RADII,
-    k: int | None = None,
-    voxel_size: float | None = None,
-    voxels_per_radius: float | None = 4.0,
-    column_size: float = 0.5,
-    column_quantile: float = 0.005,
-    flag_tolerance: float = 0.02,
-    orient: str = "space",
-    gap_column_size: float = 0.15,
-    gap_tolerance: float = 0.05,
-    gap_cap: float = 6.0,
-    coarse_radius: float | None = None,
-    features=DEFAULT_FEATURES,
-    chunk_size: int = 1_000_000,
+    cloud: PointCloud, *, radii=DEFAULT_RADII, k: int | None = None, voxel_size: float | None = None, voxels_per_radius: float | None = 4.0,
+    column_size: float = 0.5, column_quantile: float = 0.005, flag_tolerance: float = 0.02, orient: str = "space",
+    gap_column_size: float = 0.15, gap_tolerance: float = 0.05, gap_cap: float = 6.0, coarse_radius: float | None = None,
+    features=DEFAULT_FEATURES, chunk_size: int = 1_000_000,
 ) -> FeatureTable:
     """Geometric features of every point of ``cloud`` at one or more scales.
 
@@ -635,12 +699,15 @@ def compute_features(
     1.0
     """
     vf = compute_voxel_features(
-        cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius,
-        column_size=column_size, column_quantile=column_quantile, flag_tolerance=flag_tolerance,
-        orient=orient, gap_column_size=gap_column_size, gap_tolerance=gap_tolerance, gap_cap=gap_cap,
-        coarse_radius=coarse_radius, features=features, chunk_size=chunk_size,
-    )
-    if vf.inverse is not None and voxel_size is None and voxels_per_radius is None:
+        cloud, radii=radii, k=k, voxel_size=voxel_size, voxels_per_radius=voxels_per_radius, column_size=column_size,
+        column_quantile=column_quantile, flag_tolerance=flag_tolerance, orient=orient, gap_column_size=gap_column_size,
+        gap_tolerance=gap_tolerance, gap_cap=gap_cap, coarse_radius=coarse_radius, features=features, chunk_size=chunk_size)
+    return _rows_per_point(vf, full_resolution=voxel_size is None and voxels_per_radius is None)
+
+
+def _rows_per_point(vf: VoxelFeatures, *, full_resolution: bool) -> FeatureTable:
+    """The features of every input point, in input order."""
+    if vf.inverse is not None and full_resolution:
         # full resolution: the rows are the points in spatial order, and putting
         # them back in input order in place spares a second copy of the table
         values = vf.features.values
