@@ -197,9 +197,7 @@ def run_batch(
     WriteError
         (before any work) an output of some scan would overwrite an input, or the folder takes no files.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
-
-    from .progress import report as report_progress
+    import dask.distributed  # noqa: F401  (without dask the batch fails before it makes any folder)
 
     scans = find_scans(inputs)
     if not scans:
@@ -211,14 +209,39 @@ def run_batch(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise WriteError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    _check_batch_outputs(scans, out, config, xlsx=xlsx, dyn=dyn, report=report)
+    options = {"config": str(config) if config else None, "xlsx": xlsx, "dyn": dyn, "report": report, "units": units}
+    t0 = time.perf_counter()
+    rows, todo = _finished_scans(scans, out, resume)
+    skipped = len(rows)
+    client, cluster = _dask_client(scheduler, workers, memory_limit)
+    dashboard = getattr(client, "dashboard_link", None)
+    if dashboard:
+        log.warning("Dask dashboard: %s", dashboard)
+    try:
+        nworkers = len(client.scheduler_info().get("workers", {})) or (workers or 1)
+        _process_on_dask(client, todo, out, options, rows, skipped=skipped, total=len(scans))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    ordered = tuple(rows[str(s)] for s in scans)
+    files = _write_summaries(out, ordered)
+    return BatchSummary(ordered, time.perf_counter() - t0, nworkers, dashboard, skipped, files)
+
+
+def _check_batch_outputs(scans: Sequence[Path], out: Path, config, *, xlsx: bool, dyn: bool, report: bool) -> None:
+    """Refuse, before any work, a batch whose outputs would overwrite an input or each other."""
     planned = [("-o", out / name) for name in ("summary.csv", "summary.json")]
     for scan in scans:
         stem = output_stem(scan, scans)
         planned += [(f"-o ({scan.name})", p) for p in _planned_outputs(out, stem, xlsx, dyn, report).values()]
         planned.append((f"-o ({scan.name})", out / f"{stem}.result.json"))
     check_outputs([*scans, config], planned)
-    options = {"config": str(config) if config else None, "xlsx": xlsx, "dyn": dyn, "report": report, "units": units}
-    t0 = time.perf_counter()
+
+
+def _finished_scans(scans: Sequence[Path], out: Path, resume: bool) -> tuple[dict[str, dict], list[tuple[Path, str]]]:
+    """The rows of the scans a previous run finished (when resuming) and the (scan, stem) pairs still to do."""
     rows: dict[str, dict] = {}
     todo = []
     for scan in scans:
@@ -230,7 +253,12 @@ def run_batch(
             rows[str(scan)] = row
         else:
             todo.append((scan, stem))
-    skipped = len(rows)
+    return rows, todo
+
+
+def _dask_client(scheduler: str | None, workers: int | None, memory_limit: str):
+    """A client of the scheduler at ``scheduler``, or of a new local cluster (returned too, to be closed)."""
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler:
@@ -242,33 +270,31 @@ def run_batch(
             dashboard_address=":0", silence_logs=logging.ERROR,
         )
         client = Client(cluster)
-    dashboard = getattr(client, "dashboard_link", None)
-    if dashboard:
-        log.warning("Dask dashboard: %s", dashboard)
-    try:
-        nworkers = len(client.scheduler_info().get("workers", {})) or (workers or 1)
-        futures = {}
-        for scan, stem in todo:
-            fut = client.submit(process_scan, str(scan), str(out), stem, options, key=f"scan-{stem}", pure=False, retries=0)
-            futures[fut] = (scan, stem)
-        done = 0
-        report_progress("batch", skipped, len(scans))
-        for fut in as_completed(list(futures)):
-            scan, stem = futures[fut]
-            try:
-                row = fut.result()
-            except Exception as exc:  # the worker died (segfault, out of memory): KilledWorker and the like
-                row = {"scan": str(scan), "status": "failed", "error": f"worker lost: {type(exc).__name__}: {exc}", "outputs": ""}
-            rows[str(scan)] = row
-            done += 1
-            report_progress("batch", skipped + done, len(scans))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    ordered = tuple(rows[str(s)] for s in scans)
-    files = _write_summaries(out, ordered)
-    return BatchSummary(ordered, time.perf_counter() - t0, nworkers, dashboard, skipped, files)
+    return client, cluster
+
+
+def _process_on_dask(client, todo: Sequence[tuple[Path, str]], out: Path, options: Mapping[str, Any],
+                     rows: dict[str, dict], *, skipped: int, total: int) -> None:
+    """One task per scan still to do; each scan's row goes into ``rows`` as it finishes."""
+    from dask.distributed import as_completed
+
+    from .progress import report as report_progress
+
+    futures = {}
+    for scan, stem in todo:
+        fut = client.submit(process_scan, str(scan), str(out), stem, options, key=f"scan-{stem}", pure=False, retries=0)
+        futures[fut] = (scan, stem)
+    done = 0
+    report_progress("batch", skipped, total)
+    for fut in as_completed(list(futures)):
+        scan, stem = futures[fut]
+        try:
+            row = fut.result()
+        except Exception as exc:  # the worker died (segfault, out of memory): KilledWorker and the like
+            row = {"scan": str(scan), "status": "failed", "error": f"worker lost: {type(exc).__name__}: {exc}", "outputs": ""}
+        rows[str(scan)] = row
+        done += 1
+        report_progress("batch", skipped + done, total)
 
 
 def _write_summaries(out: Path, rows: Sequence[dict]) -> dict[str, str]:
