@@ -283,20 +283,10 @@ def _check_options(tile_size, overlap, buffer, units, level, chunk_points, temp_
 
 # --------------------------------------------------------------------------- public
 def classify_tiled(
-    scan,
-    model=None,
-    *,
-    tile_size: float = 20.0,
-    overlap: float = 2.0,
-    buffer: float = 1.5,
-    units: str = "auto",
-    level: bool = True,
-    level_sample: int = 200_000,
-    level_options: Mapping[str, Any] | None = None,
-    classify_options: Mapping[str, Any] | None = None,
-    read_options: Mapping[str, Any] | None = None,
-    chunk_points: int | None = None,
-    temp_dir: str | os.PathLike | None = None,
+    scan, model=None, *, tile_size: float = 20.0, overlap: float = 2.0, buffer: float = 1.5, units: str = "auto",
+    level: bool = True, level_sample: int = 200_000, level_options: Mapping[str, Any] | None = None,
+    classify_options: Mapping[str, Any] | None = None, read_options: Mapping[str, Any] | None = None,
+    chunk_points: int | None = None, temp_dir: str | os.PathLike | None = None,
 ) -> TiledClassification:
     """Classify a scan tile by tile and keep its stair candidates with their context.
 
@@ -347,8 +337,44 @@ def classify_tiled(
     _check_options(tile_size, overlap, buffer, units, level, chunk_points, temp_dir)
     check_param(isinstance(level_sample, int) and not isinstance(level_sample, bool) and level_sample >= 100,
                 "level_sample", _FUNC, "an int in [100, inf)", level_sample)
-    from .classify import classify_cloud, load_default_model, load_model
-    from .stairs.level import level_cloud
+    model, reach, classify_options = _checked_model(model, overlap, classify_options)
+    timings: dict[str, float] = {}
+    scale = _auto_scale(scan, read_options) if units == "auto" else _UNIT_SCALE[units]
+    with tempfile.TemporaryDirectory(prefix="scan2ifc-tiles-", dir=temp_dir) as folder:
+        tiles = _Tiles(Path(folder), float(tile_size), float(overlap))
+        split = _timed(timings, "split", lambda: _split_into_tiles(
+            scan, tiles, read_options=read_options, scale=scale, chunk_points=chunk_points, level_sample=level_sample))
+        rotation = _timed(timings, "level", lambda: _up_rotation(split, level_options, overlap, reach) if level else np.eye(3))
+        frame = _Levelling(rotation, split.offset)
+        keys = sorted(tiles.counts)
+        cand_cells = _timed(timings, "classify", lambda: _classify_tiles(tiles, keys, frame, split.source, model, classify_options))
+        kept_xyz, kept_lab = _timed(timings, "select", lambda: _select_stairwells(tiles, keys, frame, cand_cells, buffer)
+                                    if cand_cells else ([], []))
+    xyz = np.concatenate(kept_xyz) if kept_xyz else np.zeros((0, 3))
+    labels = np.concatenate(kept_lab) if kept_lab else np.zeros(0, np.uint8)
+    log.info(
+        "%s: %d points in %d tiles of %.1f m (+%.1f m overlap, at most %d points at once); kept %d near stairs",
+        split.source, split.total, len(tiles.counts), tile_size, overlap, max(tiles.counts.values()), len(xyz),
+    )
+    return TiledClassification(
+        cloud=PointCloud(xyz, {"label": labels}, split.offset, split.source), labels=labels, rotation=frame.rotation,
+        point_count=split.total, tiles=len(tiles.counts), max_tile_points=max(tiles.counts.values()), scale=scale,
+        timings=timings,
+    )
+
+
+def _timed(timings: dict[str, float], stage: str, step):
+    """``step()``, its run time recorded as ``timings[stage]``."""
+    t0 = time.perf_counter()
+    result = step()
+    timings[stage] = time.perf_counter() - t0
+    return result
+
+
+def _checked_model(model, overlap: float, classify_options):
+    """The classifier (the default for None, read from a path), its feature reach, and the classify options,
+    checked: ``overlap`` reaches as far as the features, ``proba`` is not asked for."""
+    from .classify import load_default_model, load_model
 
     if model is None:
         model = load_default_model()
@@ -359,124 +385,134 @@ def classify_tiled(
                 f"at least the model's feature reach ({reach:.3f} m) so that tile edges do not change labels", overlap)
     classify_options = dict(classify_options or {})
     check_param("proba" not in classify_options, "classify_options", _FUNC, "keyword arguments of classify_cloud other than proba", classify_options)
-    timings: dict[str, float] = {}
-    scale = _auto_scale(scan, read_options) if units == "auto" else _UNIT_SCALE[units]
+    return model, reach, classify_options
 
-    with tempfile.TemporaryDirectory(prefix="scan2ifc-tiles-", dir=temp_dir) as folder:
-        tiles = _Tiles(Path(folder), float(tile_size), float(overlap))
-        # ---- 1. split
-        t0 = time.perf_counter()
-        chunks, declared, organised, source = _chunks_of(scan, read_options)
-        sample = _Sample(level_sample)
-        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-        total = 0
-        for chunk in chunks:
-            step = chunk_points or len(chunk) or 1
-            for i in range(0, len(chunk), step):
-                part = _valid(np.asarray(chunk[i : i + step], dtype=np.float64), organised)
-                if not len(part):
-                    continue
-                if scale != 1.0:
-                    part = part * scale
-                lo, hi = np.minimum(lo, part.min(axis=0)), np.maximum(hi, part.max(axis=0))
-                tiles.add(part)
-                sample.add(part)
-                total += len(part)
-                report("split into tiles", total, declared)
-            del chunk
-        if total == 0:
-            raise ReadError(f"{source}: no valid points to tile")
-        offset = _local_origin(lo, hi)
-        timings["split"] = time.perf_counter() - t0
 
-        # ---- levelling, once for all tiles
-        t0 = time.perf_counter()
-        rotation = np.eye(3)
-        if level:
-            probe = PointCloud(sample.points(), offset=offset, source=source)
-            _, rotation = level_cloud(probe, None, **dict(level_options or {}))
-            del probe
-            lean = float(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0)))
-            # a plumb column of the levelled frame leans out of its raw-frame tile by H tan(tilt)
-            spill = float(hi[2] - lo[2]) * math.tan(lean)
-            if overlap < reach + spill:
-                log.warning(
-                    "%s: the scan leans %.2f degrees; over its %.1f m height a plumb column leaves its tile by "
-                    "%.2f m: raise overlap to %.2f m for labels identical to an untiled run",
-                    source, math.degrees(lean), hi[2] - lo[2], spill, reach + spill,
-                )
-        del sample
-        timings["level"] = time.perf_counter() - t0
+@dataclass(frozen=True)
+class _Split:
+    """What the split pass learnt of the scan.
 
-        def levelled(raw):
-            if rotation is None or np.array_equal(rotation, np.eye(3)):
-                return raw
-            return (raw - offset) @ rotation.T + offset
+    total : valid points; lo, hi : (3,) their bounds (metres, raw frame)
+    offset : (3,) the scan's local origin; source : its name
+    sample : (k, 3) the decimated sample the up direction is estimated from
+    """
 
-        # ---- 2. classify
-        t0 = time.perf_counter()
-        keys = sorted(tiles.counts)
-        cand_cells: list[np.ndarray] = []
-        for key in progress(keys, "classify tiles"):
-            raw, core = tiles.load(key)
-            if not core.any():
+    total: int
+    lo: np.ndarray
+    hi: np.ndarray
+    offset: np.ndarray
+    source: str
+    sample: np.ndarray
+
+
+def _split_into_tiles(scan, tiles: _Tiles, *, read_options, scale: float, chunk_points: int | None,
+                      level_sample: int) -> _Split:
+    """Step 1: stream the scan once into the tiles' files, keeping a decimated sample and the bounds."""
+    chunks, declared, organised, source = _chunks_of(scan, read_options)
+    sample = _Sample(level_sample)
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    total = 0
+    for chunk in chunks:
+        step = chunk_points or len(chunk) or 1
+        for i in range(0, len(chunk), step):
+            part = _valid(np.asarray(chunk[i : i + step], dtype=np.float64), organised)
+            if not len(part):
                 continue
-            cloud = PointCloud(levelled(raw), offset=offset, source=source)
-            del raw
-            labels = classify_cloud(cloud, model, **classify_options).labels[core]
-            labels.astype(np.uint8).tofile(tiles.path(key, "lab"))
-            is_cand = np.isin(labels, _CANDIDATES)
-            if is_cand.any():
-                xy = cloud.xyz[core][is_cand, :2]
-                cand_cells.append(np.unique(np.floor(xy / CANDIDATE_CELL).astype(np.int64), axis=0))
-            del cloud, labels
-        timings["classify"] = time.perf_counter() - t0
+            if scale != 1.0:
+                part = part * scale
+            lo, hi = np.minimum(lo, part.min(axis=0)), np.maximum(hi, part.max(axis=0))
+            tiles.add(part)
+            sample.add(part)
+            total += len(part)
+            report("split into tiles", total, declared)
+        del chunk
+    if total == 0:
+        raise ReadError(f"{source}: no valid points to tile")
+    return _Split(total, lo, hi, _local_origin(lo, hi), source, sample.points())
 
-        # ---- 3. select
-        t0 = time.perf_counter()
-        kept_xyz: list[np.ndarray] = []
-        kept_lab: list[np.ndarray] = []
-        if cand_cells:
-            from scipy.spatial import cKDTree
 
-            cells = np.unique(np.concatenate(cand_cells), axis=0)
-            tree = cKDTree((cells + 0.5) * CANDIDATE_CELL)
-            coarse = max(float(buffer), CANDIDATE_CELL)
-            near_coarse = _dilated_keys(cells, CANDIDATE_CELL, coarse)
-            for key in progress(keys, "select stairwells"):
-                lab_path = tiles.path(key, "lab")
-                if not lab_path.exists():
-                    continue
-                raw, core = tiles.load(key)
-                xyz = levelled(raw[core])
-                del raw, core
-                labels = np.fromfile(lab_path, dtype=np.uint8)
-                keep = np.isin(labels, _CANDIDATES)
-                c = _coarse_keys(xyz[:, :2], coarse)
-                maybe = np.flatnonzero(~keep & np.isin(c, near_coarse))
-                if len(maybe) and buffer > 0:
-                    d, _ = tree.query(xyz[maybe, :2], k=1, distance_upper_bound=buffer)
-                    keep[maybe[np.isfinite(d)]] = True
-                kept_xyz.append(xyz[keep])
-                kept_lab.append(labels[keep])
-        timings["select"] = time.perf_counter() - t0
+def _up_rotation(split: _Split, level_options, overlap: float, reach: float) -> np.ndarray:
+    """The levelling, once for all tiles, from the sample; a warning when the lean carries columns out of their tile."""
+    from .stairs.level import level_cloud
 
-    xyz = np.concatenate(kept_xyz) if kept_xyz else np.zeros((0, 3))
-    labels = np.concatenate(kept_lab) if kept_lab else np.zeros(0, np.uint8)
-    log.info(
-        "%s: %d points in %d tiles of %.1f m (+%.1f m overlap, at most %d points at once); kept %d near stairs",
-        source, total, len(tiles.counts), tile_size, overlap, max(tiles.counts.values()), len(xyz),
-    )
-    return TiledClassification(
-        cloud=PointCloud(xyz, {"label": labels}, offset, source),
-        labels=labels,
-        rotation=rotation,
-        point_count=total,
-        tiles=len(tiles.counts),
-        max_tile_points=max(tiles.counts.values()),
-        scale=scale,
-        timings=timings,
-    )
+    probe = PointCloud(split.sample, offset=split.offset, source=split.source)
+    _, rotation = level_cloud(probe, None, **dict(level_options or {}))
+    del probe
+    lean = float(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0)))
+    lo, hi = split.lo, split.hi
+    # a plumb column of the levelled frame leans out of its raw-frame tile by H tan(tilt)
+    spill = float(hi[2] - lo[2]) * math.tan(lean)
+    if overlap < reach + spill:
+        log.warning(
+            "%s: the scan leans %.2f degrees; over its %.1f m height a plumb column leaves its tile by "
+            "%.2f m: raise overlap to %.2f m for labels identical to an untiled run",
+            split.source, math.degrees(lean), hi[2] - lo[2], spill, reach + spill,
+        )
+    return rotation
+
+
+@dataclass(frozen=True)
+class _Levelling:
+    """The rotation about the scan's local origin that levels every tile alike."""
+
+    rotation: np.ndarray
+    offset: np.ndarray
+
+    def apply(self, raw: np.ndarray) -> np.ndarray:
+        if self.rotation is None or np.array_equal(self.rotation, np.eye(3)):
+            return raw
+        return (raw - self.offset) @ self.rotation.T + self.offset
+
+
+def _classify_tiles(tiles: _Tiles, keys, frame: _Levelling, source: str, model, classify_options) -> list[np.ndarray]:
+    """Step 2: classify every grown tile, spill its core's labels; the plan cells of the stair candidates."""
+    from .classify import classify_cloud
+
+    cand_cells: list[np.ndarray] = []
+    for key in progress(keys, "classify tiles"):
+        raw, core = tiles.load(key)
+        if not core.any():
+            continue
+        cloud = PointCloud(frame.apply(raw), offset=frame.offset, source=source)
+        del raw
+        labels = classify_cloud(cloud, model, **classify_options).labels[core]
+        labels.astype(np.uint8).tofile(tiles.path(key, "lab"))
+        is_cand = np.isin(labels, _CANDIDATES)
+        if is_cand.any():
+            xy = cloud.xyz[core][is_cand, :2]
+            cand_cells.append(np.unique(np.floor(xy / CANDIDATE_CELL).astype(np.int64), axis=0))
+        del cloud, labels
+    return cand_cells
+
+
+def _select_stairwells(tiles: _Tiles, keys, frame: _Levelling, cand_cells: list[np.ndarray],
+                       buffer: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Step 3: every core's candidates and its points within ``buffer`` (plan) of any candidate."""
+    from scipy.spatial import cKDTree
+
+    kept_xyz: list[np.ndarray] = []
+    kept_lab: list[np.ndarray] = []
+    cells = np.unique(np.concatenate(cand_cells), axis=0)
+    tree = cKDTree((cells + 0.5) * CANDIDATE_CELL)
+    coarse = max(float(buffer), CANDIDATE_CELL)
+    near_coarse = _dilated_keys(cells, CANDIDATE_CELL, coarse)
+    for key in progress(keys, "select stairwells"):
+        lab_path = tiles.path(key, "lab")
+        if not lab_path.exists():
+            continue
+        raw, core = tiles.load(key)
+        xyz = frame.apply(raw[core])
+        del raw, core
+        labels = np.fromfile(lab_path, dtype=np.uint8)
+        keep = np.isin(labels, _CANDIDATES)
+        c = _coarse_keys(xyz[:, :2], coarse)
+        maybe = np.flatnonzero(~keep & np.isin(c, near_coarse))
+        if len(maybe) and buffer > 0:
+            d, _ = tree.query(xyz[maybe, :2], k=1, distance_upper_bound=buffer)
+            keep[maybe[np.isfinite(d)]] = True
+        kept_xyz.append(xyz[keep])
+        kept_lab.append(labels[keep])
+    return kept_xyz, kept_lab
 
 
 def _coarse_keys(xy: np.ndarray, cell: float) -> np.ndarray:

@@ -21,16 +21,9 @@ MAX_POSITIONAL = 10
 # Functions over MAX_LINES that predate the rule, with their length when it came in. They may
 # shrink or go, never grow; a function that is not listed here must stay under the limit.
 LONG_FUNCTIONS: dict[str, int] = {
-    "scan2ifc/batch.py:run_batch": 105,
-    "scan2ifc/classify/apply.py:classify_cloud": 101,
-    "scan2ifc/classify/train.py:train_model": 181,
     "scan2ifc/design/fit.py:_fit": 137,
     "scan2ifc/design/fit.py:fit_template": 105,
     "scan2ifc/design/templates.py:build_model": 124,
-    "scan2ifc/export/dynamo.py:build_dynamo_graph": 212,
-    "scan2ifc/export/excel.py:export_excel": 130,
-    "scan2ifc/features/compute.py:compute_features": 100,
-    "scan2ifc/features/compute.py:compute_voxel_features": 166,
     "scan2ifc/ifc/merge.py:_add": 84,
     "scan2ifc/ifc/merge.py:merge_into": 86,
     "scan2ifc/ifc/read.py:_record": 145,
@@ -38,13 +31,10 @@ LONG_FUNCTIONS: dict[str, int] = {
     "scan2ifc/ifc/writer.py:_stair": 140,
     "scan2ifc/ifc/writer.py:build_ifc": 139,
     "scan2ifc/pipeline.py:run_pipeline": 172,
-    "scan2ifc/report/html.py:render_report": 141,
-    "scan2ifc/report/view3d.py:view3d_html": 92,
     "scan2ifc/stairs/instances.py:regrow_instance": 97,
     "scan2ifc/synth/scanner.py:scan_mesh": 198,
     "scan2ifc/synth/scene.py:_stairwell": 166,
     "scan2ifc/synth/scene.py:build_scene": 202,
-    "scan2ifc/tiling.py:classify_tiled": 195,
 }
 
 
