@@ -35,7 +35,7 @@ from ..types import PointCloud
 
 log = logging.getLogger(__name__)
 
-MODES = ("tls", "mobile", "rgbd")
+MODES = ("tls", "mobile", "rgbd", "rough")
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,44 @@ SCANNERS = {
     # RGB-D camera (Kinect v2-like time-of-flight depth frame): 70.6 x 60 degrees, 0.5-4.5 m,
     # many flying pixels at depth edges
     "rgbd": ScannerModel(-30.0, 30.0, 0.5, 4.5, 0.7, 0.005, 0.0, 0.0008, fov_h=70.6, fov_v=60.0),
+    # a rough survey with the same TLS: a mixed pixel at nearly every depth edge, 7 % stray
+    # returns (dust, glass, multipath), a looser registration of the few stations
+    "rough": ScannerModel(-60.0, 90.0, 0.6, 70.0, 0.9, 0.07, 0.004, 0.012),
 }
+
+
+@dataclass(frozen=True, eq=False)
+class Mover:
+    """Something that is in the scene during part of one station's panorama only (a person).
+
+    A TLS panorama sweeps in azimuth: the mover is there while the head turns from
+    ``az0`` to ``az1`` (world azimuth, radians, counter-clockwise from +x; the interval may
+    wrap past 2 pi). ``poses`` are its meshes ``(vertices (m, 3) world, triangles (t, 3))``
+    in time order: the interval is split evenly between them, so a walker is seen at
+    several places along its path (smeared), a standing person at one.
+    """
+
+    station: int
+    az0: float
+    az1: float
+    poses: tuple
+    label: int = int(Label.UNCLASSIFIED)
+    color: tuple = (90, 80, 110)
+
+
+@dataclass(frozen=True)
+class GapBox:
+    """A box of missing data (an occluder that was not modelled, a dropout window): every
+    point inside it is removed. ``axes`` (3, 3) are its unit axes as rows, ``half`` its half
+    sizes along them, ``center`` (3,) world coordinates."""
+
+    center: tuple
+    axes: tuple
+    half: tuple
+
+    def contains(self, xyz: np.ndarray) -> np.ndarray:
+        rel = (np.asarray(xyz, float) - np.asarray(self.center, float)) @ np.asarray(self.axes, float).T
+        return np.all(np.abs(rel) <= np.asarray(self.half, float), axis=1)
 
 
 # ---------------------------------------------------------------------- rays
@@ -152,6 +189,30 @@ class _Caster:
             tri[s:s + chunk] = ids
             nrm[s:s + chunk] = ans["primitive_normals"].numpy()
         return t, tri, nrm
+
+
+def _cast_movers(movers, casters, k, origin, dirs, t, tri, nrm):
+    """The first hits of one station's rays with the movers present during its sweep."""
+    az = np.arctan2(dirs[:, 1], dirs[:, 0])
+    t, tri, nrm = t.copy(), tri.copy(), nrm.copy()
+    for m, cs in zip(movers, casters):
+        if m.station != k:
+            continue
+        span = (m.az1 - m.az0) % (2 * math.pi) or 2 * math.pi
+        s = ((az - m.az0) % (2 * math.pi)) / span
+        inside = s < 1.0
+        pose = np.minimum((s * len(cs)).astype(np.int64), len(cs) - 1)
+        for j, (c, base_id) in enumerate(cs):
+            sel = np.flatnonzero(inside & (pose == j))
+            if not len(sel):
+                continue
+            t2, tri2, n2 = c.cast(origin, dirs[sel])
+            closer = np.isfinite(t2) & (t2 < t[sel])
+            w = sel[closer]
+            t[w] = t2[closer]
+            tri[w] = tri2[closer] + base_id
+            nrm[w] = n2[closer]
+    return t, tri, nrm
 
 
 def _shift(a, axis, shift, wrap, fill):
@@ -247,7 +308,8 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
               min_range: float | None = None, mixed_pixels: float | None = None, outliers: float | None = None,
               registration_error: float | None = None, look_at=None, roll: float | None = None,
               resolution: tuple[int, int] | None = None, origin=None, seed: int = 0,
-              outlier_label: int = int(Label.UNCLASSIFIED), source: str = "scan_mesh") -> PointCloud:
+              outlier_label: int = int(Label.UNCLASSIFIED), movers=(), gaps=(),
+              source: str = "scan_mesh") -> PointCloud:
     """Scan any triangle mesh with a virtual scanner.
 
     Parameters
@@ -278,6 +340,10 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
     origin : (3,) local origin for the float32 ray casting; default the mesh centre, rounded
     seed : seeds every random choice; the same seed gives the same cloud
     outlier_label : class code of stray returns (they hit no surface)
+    movers : :class:`Mover` objects (people) present during part of one station's
+        panorama (``tls`` / ``rough`` only); their points carry the mover's label,
+        instance 0 and triangle -1
+    gaps : :class:`GapBox` regions of missing data: no point lies inside one
 
     Returns
     -------
@@ -310,6 +376,28 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
     rng = np.random.default_rng([int(seed), 0x5CA7])
     caster = _Caster(vertices - origin, triangles)
     local_st = (stations - origin).astype(np.float32)
+    movers = tuple(movers)
+    check_param(not movers or mode in ("tls", "rough"), "movers", "scan_mesh", "empty unless mode is tls or rough",
+                len(movers))
+    # movers' triangles are numbered after the scene's, so labels and colours index one table
+    n_static = len(triangles)
+    mover_casters = []
+    if movers:
+        ext_lab, ext_ins, ext_col = [triangle_label], [triangle_instance], [colors]
+        base_id = n_static
+        for m in movers:
+            cs = []
+            for pv, pt in m.poses:
+                pt = np.asarray(pt, np.int64)
+                cs.append((_Caster(np.asarray(pv, float) - origin, pt), base_id))
+                ext_lab.append(np.full(len(pt), m.label, triangle_label.dtype))
+                ext_ins.append(np.zeros(len(pt), triangle_instance.dtype))
+                ext_col.append(np.tile(np.asarray(m.color, np.uint8), (len(pt), 1)))
+                base_id += len(pt)
+            mover_casters.append(cs)
+        triangle_label = np.concatenate(ext_lab)
+        triangle_instance = np.concatenate(ext_ins)
+        colors = np.concatenate(ext_col)
 
     if mode == "rgbd":
         stations = stations[:1]
@@ -371,6 +459,8 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         shape = d.shape[:2]
         d = d.reshape(-1, 3)
         t, tri, nrm = caster.cast(local_st[k], d)
+        if movers:
+            t, tri, nrm = _cast_movers(movers, mover_casters, k, local_st[k], d, t, tri, nrm)
         valid = np.isfinite(t) & (t >= min_range) & (t <= max_range)
         t_img = t.reshape(shape)
         tri_img = tri.reshape(shape)
@@ -409,7 +499,7 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
             local = local_st[k] + rel + pose_err[k, :3]
         lab = triangle_label[np.maximum(tri, 0)].astype(np.uint8)
         ins = triangle_instance[np.maximum(tri, 0)].astype(np.int32)
-        tri32 = tri.astype(np.int32)
+        tri32 = np.where(tri < n_static, tri, -1).astype(np.int32)
         lab[stray] = outlier_label
         ins[stray] = 0
         tri32[stray] = -1
@@ -421,13 +511,16 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         rgb[stray] = rng.uniform(0, 255, (int(stray.sum()), 3))
         inten = albedo * (0.2 + 0.8 * cos_inc) / (1.0 + (t / 35.0) ** 2) + rng.normal(0.0, 0.015, len(t))
         inten[stray] *= 0.3
-        xs.append(local)
-        labs.append(lab)
-        insts.append(ins)
-        rgbs.append(np.clip(rgb, 0, 255).astype(np.uint8))
-        ints.append(np.clip(inten, 0.0, 1.0).astype(np.float32))
-        idx.append(np.full(len(t), k, np.int32))
-        tris.append(tri32)
+        seen = np.ones(len(t), bool)
+        for g in gaps:
+            seen &= ~g.contains(origin + local)
+        xs.append(local[seen])
+        labs.append(lab[seen])
+        insts.append(ins[seen])
+        rgbs.append(np.clip(rgb, 0, 255).astype(np.uint8)[seen])
+        ints.append(np.clip(inten, 0.0, 1.0).astype(np.float32)[seen])
+        idx.append(np.full(int(seen.sum()), k, np.int32))
+        tris.append(tri32[seen])
     local = np.concatenate(xs) if xs else np.zeros((0, 3))
     attrs = {
         "label": np.concatenate(labs), "instance": np.concatenate(insts), "rgb": np.concatenate(rgbs),

@@ -483,9 +483,10 @@ class _Stairwell:
 
 def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: float, upper: float,
                slab: float, wall: float, colors: dict, room_size=None, windows: float = 0.5,
-               clutter: float = 0.3) -> _Stairwell:
+               clutter: float = 0.3, wall_gaps: dict | None = None) -> _Stairwell:
     """One stairwell (or, with ``design=None``, a plain room) in its stair frame;
-    ``windows`` is the probability of a window per storey."""
+    ``windows`` is the probability of a window per storey; ``wall_gaps`` the plan gap
+    between the staircase and each wall ('-y', '+x', '+y'; default 1-6 cm)."""
     p_window = float(windows)
     mb = MeshBuilder()
     stations, path = [], []
@@ -499,6 +500,7 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
         m_start = rng.uniform(1.3, 2.6)
         m_end = rng.uniform(1.3, 2.6)
         clear = {s: rng.uniform(0.01, 0.06) for s in ("-x", "+x", "-y", "+y")}
+        clear.update(wall_gaps or {})
         clear["-x"] = m_start
         side = {(1, 0): "+x", (-1, 0): "-x", (0, 1): "+y", (0, -1): "-y"}[tuple(int(round(v)) for v in d_last)]
         clear[side] = max(clear[side], m_end)
@@ -664,7 +666,7 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
                 upper_storey_height: float | None = None, furniture: int | None = None,
                 columns: int | None = None, windows: bool | None = None, clutter: float | None = None,
                 slab_thickness: float | None = None,
-                wall_thickness: float | None = None, **stair_kw) -> Scene:
+                wall_thickness: float | None = None, variety: bool = False, **stair_kw) -> Scene:
     """Build a random two-storey scene with zero, one or two staircases.
 
     Parameters
@@ -686,6 +688,11 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     windows : a window in an outer stairwell wall per storey: True, False, or None (half the time)
     clutter : probability of an object (plant pot, box) standing on each landing (default 0.3)
     slab_thickness, wall_thickness : metres (default random 0.2-0.3 and 0.15-0.3)
+    variety : draw more kinds of staircase (from a random stream of its own, so that
+        ``variety=False`` scenes stay what they were): each flight side against its wall
+        (30 %) or 2-8 cm off it, a wall-side handrail on 60 %, and a style: concrete
+        (closed risers), steel stringers with open treads, stone or wood; a fixed
+        ``open_risers`` is kept
     **stair_kw : fixed design values for :func:`scan2ifc.synth.staircase.sample_design`
         (riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, handrail_height, well, landing_depth)
@@ -730,12 +737,24 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
             continue
         kw = dict(stair_kw) if i == 0 else {}
         design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
+        gaps = None
+        if variety:
+            vr = np.random.default_rng([int(seed), 0xA7E, i])
+            gaps = {s_: (0.0 if vr.random() < 0.3 else float(vr.uniform(0.02, 0.08))) for s_ in ("-y", "+x", "+y")}
+            style = str(vr.choice(["concrete", "stringer", "stone", "wood"], p=[0.45, 0.35, 0.1, 0.1]))
+            open_r = style in ("stringer", "wood") if "open_risers" not in kw else bool(kw["open_risers"])
+            material = {"stringer": "steel"}.get(style, style)
+            if open_r != (material in ("steel", "wood")):
+                material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
+            design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
         designs.append({name: getattr(design, name) for name in (
             "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
-            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail")})
+            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material")})
+        if gaps is not None:
+            designs[-1]["wall_gaps"] = gaps
         storey_height = design.storey_height
         wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, upper=upper, slab=slab,
-                                wall=wall, colors=colors, windows=p_window, clutter=p_clutter))
+                                wall=wall, colors=colors, windows=p_window, clutter=p_clutter, wall_gaps=gaps))
     storey = float(storey_height)
 
     # the corridor along y, west (-x) of stairwell A; stairwell B mirrored west of it

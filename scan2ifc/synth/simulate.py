@@ -11,6 +11,8 @@ import numpy as np
 from ..constants import STAIR_LABELS
 from ..errors import check_param
 from ..types import PointCloud, StairParameters
+from .elevation import elevation_map
+from .rough import rough_survey
 from .scanner import MODES, camera_rotation, scan_mesh
 from .scene import Scene, build_scene
 from .truth import make_truth, stairs_from_truth
@@ -19,6 +21,28 @@ log = logging.getLogger(__name__)
 
 #: what ``stations=None`` means per mode
 DEFAULT_STATIONS = {"mobile": 60, "rgbd": 1}
+
+#: the modes :func:`simulate` knows: the scanners' and the 2.5D elevation map
+SIMULATE_MODES = MODES + ("elevation",)
+
+
+def foot_camera(scene: Scene, seed: int = 0, stair: int = 0) -> np.ndarray:
+    """(2, 3) a depth camera held at the foot of a staircase's first flight, looking up it:
+    0.5-1.3 m before the first riser, 1.1-1.6 m above the floor, heading up the flight and
+    pitched 22-32 degrees down (like the Kinect frames of ``../shared/data``), so the first
+    tread is in view and the far treads come in thin at grazing angles."""
+    rng = np.random.default_rng([int(seed), 0xF007])
+    f = scene.stairs[stair].flights[0]
+    d = np.asarray(f.direction, float)
+    left = np.array([-d[1], d[0]])
+    s = np.asarray(f.start, float)
+    back = rng.uniform(0.5, 1.3)
+    p = s[:2] - d * back + left * rng.uniform(-0.2, 0.2) * f.width.value
+    pos = np.array([p[0], p[1], s[2] + rng.uniform(1.1, 1.6)])
+    heading = math.atan2(d[1], d[0]) + math.radians(rng.uniform(-8.0, 8.0))
+    pitch = math.radians(rng.uniform(22.0, 32.0))
+    look = pos + np.array([math.cos(heading) * math.cos(pitch), math.sin(heading) * math.cos(pitch), -math.sin(pitch)])
+    return np.vstack([pos, look])
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +116,8 @@ def scan_scene(scene: Scene, *, stations=None, mode: str = "tls", n_points: int 
 def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7,
              n_points: int = 2_000_000, stations=None, noise: float = 0.003, mode: str = "tls",
              two_stairs: bool = False, offset=None, rotation: float | None = None,
-             scan_kw: dict | None = None, frame: str = "world", **scene_kw) -> SimulatedScan:
+             scan_kw: dict | None = None, frame: str = "world", camera: str | None = None,
+             rough=None, elevation_kw: dict | None = None, **scene_kw) -> SimulatedScan:
     """Build a random scene, scan it, and return the cloud with its truth.
 
     Parameters
@@ -104,7 +129,11 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     n_points : target number of points
     stations : scanner positions (k, 3), a count, or None (the mode's default)
     noise : range noise, 1 sigma, metres
-    mode : ``"tls"``, ``"mobile"`` or ``"rgbd"``
+    mode : ``"tls"``, ``"mobile"``, ``"rgbd"``, ``"rough"`` (a rough TLS survey: 1-2
+        stations near the stair, people, a data gap across a flight, 5-10 % stray returns,
+        mixed pixels at nearly every depth edge; see :mod:`scan2ifc.synth.rough`) or
+        ``"elevation"`` (a 2.5D elevation map of the first staircase, one height per
+        2 cm cell; see :func:`scan2ifc.synth.elevation.elevation_map`)
     two_stairs : a second stairwell across the corridor
     offset, rotation : the scene's world placement (default random, far from the origin)
     scan_kw : more settings of :func:`scan2ifc.synth.scan_mesh` (max_range, outliers, ...)
@@ -112,6 +141,12 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         ``mode="rgbd"``, ``"sensor"``: points in the camera's own frame (x right, y down,
         z forward, not levelled, like a raw depth frame); the truth stays in world
         coordinates and ``truth["scene"]["sensor_pose"]`` (4 x 4, camera to world) links them
+    camera : for ``mode="rgbd"``: None (the scene's camera, in front of the stair looking
+        down at its lower steps) or ``"foot"`` (at the first flight's foot looking up it,
+        :func:`foot_camera`)
+    rough : for ``mode="rough"``: a :class:`scan2ifc.synth.rough.RoughSettings` or a dict
+        of its fields (None: every ingredient drawn from the seed)
+    elevation_kw : for ``mode="elevation"``: settings of ``elevation_map`` (cell, margin, ...)
     **scene_kw : settings of :func:`scan2ifc.synth.build_scene` (storey_height,
         riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, furniture, columns, ...)
@@ -124,9 +159,33 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     """
     check_param(frame in ("world", "sensor"), "frame", "simulate", "'world' or 'sensor'", frame)
     check_param(frame == "world" or mode == "rgbd", "frame", "simulate", "'world' unless mode='rgbd'", frame)
+    check_param(mode in SIMULATE_MODES, "mode", "simulate", f"one of {SIMULATE_MODES}", mode)
+    check_param(camera in (None, "foot"), "camera", "simulate", "None or 'foot'", camera)
+    check_param(rough is None or mode == "rough", "rough", "simulate", "None unless mode='rough'", rough)
     scene = build_scene(stair_type, turn, seed, two_stairs=two_stairs, offset=offset, rotation=rotation, **scene_kw)
-    st = scene_stations(scene, stations, mode, seed)
     scan_kw = dict(scan_kw or {})
+    extra_info = {}
+    if mode == "elevation":
+        check_param(len(scene.stairs) > 0, "stair_type", "simulate", "a staircase for mode='elevation'", stair_type)
+        cloud = elevation_map(scene, noise=noise, seed=seed, **dict(elevation_kw or {}))
+        return _finish(scene, cloud, seed, mode, noise, np.zeros((0, 3)), turn, frame, None,
+                       {"elevation": dict(elevation_kw or {})}, stair_type)
+    if mode == "rough":
+        st, rough_kw, extra_info = rough_survey(scene, rough, seed)
+        if stations is not None:
+            st = scene_stations(scene, stations, "tls", seed)
+        for k, v in rough_kw.items():
+            scan_kw.setdefault(k, v)
+        extra_info = {"rough": extra_info}
+    else:
+        st = scene_stations(scene, stations, mode, seed)
+    if mode == "rgbd" and camera == "foot":
+        check_param(len(scene.stairs) > 0, "camera", "simulate", "'foot' only in a scene with a staircase", camera)
+        cam = foot_camera(scene, seed)
+        if stations is None:
+            st = cam[:1]
+        scan_kw.setdefault("look_at", cam[1])
+        extra_info["camera"] = "foot"
     pose = None
     if mode == "rgbd":
         # the camera is hand-held: rolled a few degrees, and its pose is part of the truth
@@ -139,6 +198,11 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         pose[:3, 3] = st[0]
         scan_kw["roll"] = roll
     cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **scan_kw)
+    return _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, stair_type)
+
+
+def _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, stair_type) -> SimulatedScan:
+    """The truth of a scanned scene: point counts per staircase, the scan's description."""
     triangle = cloud.attributes["triangle"]
     attrs = {k: v for k, v in cloud.attributes.items() if k != "triangle"}
     cloud = PointCloud(cloud.xyz, attrs, cloud.offset, cloud.source)
@@ -152,7 +216,7 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         stairs.append(replace(s, point_count=int(np.count_nonzero(is_stair & (inst == k)))))
     info = dict(scene.info)
     info.update(mode=mode, n_points=int(len(cloud)), noise=float(noise),
-                stations=[[float(v) for v in p] for p in st], turn=turn, frame=frame)
+                stations=[[float(v) for v in p] for p in st], turn=turn, frame=frame, **extra_info)
     if pose is not None:
         info["sensor_pose"] = pose.tolist()
         if frame == "sensor":

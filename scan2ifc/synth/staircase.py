@@ -59,6 +59,7 @@ class StairDesign:
     handrail_height: float
     balusters: bool  # balusters at every tread, else posts only
     wall_handrail: bool  # a second handrail on the wall side
+    material: str | None = None  # a key of STAIR_COLORS; None: drawn when built
 
     @property
     def ifc_type(self) -> str:
@@ -457,6 +458,7 @@ def build_staircase(mb: MeshBuilder, design: StairDesign, *, instance: int, rng:
     flights, landings = layout(design)
     material = ("wood" if rng.random() < 0.5 else "steel") if design.open_risers else (
         "concrete" if rng.random() < 0.6 else "stone")
+    material = design.material or material
     base = np.array(STAIR_COLORS[material], float)
     color = tuple(int(c) for c in np.clip(base + rng.normal(0, 8, 3), 0, 255))
     for k, f in enumerate(flights):
