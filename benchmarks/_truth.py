@@ -68,24 +68,23 @@ def truth_from_parameters(stairs) -> list[TruthStair]:
 
 
 def treads_seen(f: TruthFlight, xyz: np.ndarray, labels: np.ndarray, min_points: int = 5) -> float:
-    """Share of a flight's treads with at least ``min_points`` stair points on their top
-    (``xyz`` in the truth's frame)."""
+    """Share of a flight's treads in view: tread levels with at least ``min_points`` stair
+    points within the flight's plan rectangle, from 6.5 cm under the level (a riser-board
+    top, the nosing) to 2 cm over it (``xyz`` in the truth's frame). By level rather than by
+    place along the flight, so that a model whose flight starts a going early still counts."""
     n_treads = max(f.risers - 1, 1)
     rh = np.asarray(f.riser_heights) if len(f.riser_heights) else np.full(f.risers, f.riser)
     gs = np.asarray(f.goings) if len(f.goings) else np.full(n_treads, f.going)
     d = f.direction / np.linalg.norm(f.direction)
     left = np.array([-d[1], d[0]])
-    sel = labels == STAIR
-    p = xyz[sel]
+    p = xyz[labels == STAIR]
     rel = p[:, :2] - f.start[:2]
     a, c = rel @ d, rel @ left
-    near = np.abs(c) < max(f.width / 2 - 0.05, 0.05)
-    a0 = np.concatenate([[0.0], np.cumsum(gs)])
-    tops = f.start[2] + np.cumsum(rh)
-    seen = 0
-    for i in range(min(n_treads, len(gs))):
-        on = near & (a > a0[i] + 0.15 * gs[i]) & (a < a0[i] + 0.85 * gs[i]) & (np.abs(p[:, 2] - tops[i]) < 0.02)
-        seen += int(np.count_nonzero(on) >= min_points)
+    w = f.width if np.isfinite(f.width) else 0.8
+    inside = (np.abs(c) < max(w / 2 - 0.05, 0.05)) & (a > -gs.mean()) & (a < gs.sum() + gs.mean())
+    z = p[inside, 2]
+    tops = f.start[2] + np.cumsum(rh)[:n_treads]
+    seen = sum(int(np.count_nonzero((z > t - 0.065) & (z < t + 0.02)) >= min_points) for t in tops)
     return seen / n_treads
 
 
@@ -153,6 +152,8 @@ class FamilyTally:
             m = hit[0]
             for key, tv, mv in (("riser", t.riser, m.riser_height), ("going", t.going, m.going),
                                 ("width", t.width, m.width)):
+                if not np.isfinite(tv):
+                    continue  # not known (a model without a measurable width)
                 err = abs(mv.value - tv)
                 v[key].append(err)
                 v[key + "_cov"].append(err <= 2 * mv.uncertainty + 0.001)

@@ -87,9 +87,10 @@ def synthetic_cases(family: str, count: int, base_seed: int = 100, n_points: int
 
 def cases(family: str, count: int, args):
     if family == "ifc":
-        from ifc_buildings import building_cases
+        from ifc_buildings import MODELS, building_cases
 
-        yield from building_cases(count, n_points=args.ifc_points)
+        pick = [m for m in MODELS if not args.ifc_models or any(k.lower() in m.lower() for k in args.ifc_models.split(","))]
+        yield from building_cases(count, n_points=args.ifc_points, models=pick)
         return
     yield from synthetic_cases(family, count, n_points=args.n_points)
 
@@ -108,6 +109,7 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default=None, help="classifier model for --labels model (default: packaged)")
     ap.add_argument("--n-points", type=int, default=None, help="points per synthetic scan (default per family)")
     ap.add_argument("--ifc-points", type=int, default=600_000, help="points per IFC building scan")
+    ap.add_argument("--ifc-models", default="", help="comma-separated parts of model file names (default all)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--verbose", action="store_true", help="one line per scene and method")
     args = ap.parse_args(argv)
