@@ -215,7 +215,8 @@ def test_variety_draws_wall_gaps_styles_and_keeps_defaults():
     for seed in range(12):
         s = build_scene("quarter_turn", seed=seed, variety=True, offset=(0, 0, 0), rotation=0.0)
         d = s.info["designs"][0]
-        gaps += list(d["wall_gaps"].values())
+        open_key = ("-y" if d["turn"] == "left" else "+y") if d["open_side"] else None
+        gaps += [v for k, v in d["wall_gaps"].items() if k != open_key]
         materials.add(d["material"])
         rails.add(d["wall_handrail"])
         assert d["open_risers"] == (d["material"] in ("steel", "wood"))
@@ -246,3 +247,24 @@ def test_a_flight_against_its_wall_has_no_gap():
     cand = ys[spans_x & flat_y, 0]
     cand = cand[cand <= edge_y + 1e-6]
     assert len(cand) and abs(cand.max() - edge_y) < 1e-6
+
+
+def test_variety_opens_the_first_flights_outer_side_with_a_railing():
+    for seed in range(40):
+        s = build_scene("quarter_turn", turn="left", seed=seed, variety=True, offset=(0, 0, 0), rotation=0.0)
+        if s.info["designs"][0]["open_side"]:
+            break
+    else:
+        pytest.fail("no open side drawn")
+    d = s.info["designs"][0]
+    assert 0.4 <= d["wall_gaps"]["-y"] <= 1.2
+    f = s.stairs[0].flights[0]
+    edge_y = f.start[1] - f.width.value / 2
+    tri = s.vertices[s.triangles]
+    cy = tri[..., 1].mean(1)
+    cx = tri[..., 0].mean(1)
+    along = (cx > f.start[0] + 0.3) & (cx < f.start[0] + sum(f.goings) - 0.3)
+    rail = (s.triangle_label == Label.RAILING) & along & (np.abs(cy - (edge_y + 0.05)) < 0.06)
+    assert rail.any()  # a railing along the open side
+    wall = (s.triangle_label == Label.WALL) & along & (cy < edge_y) & (cy > edge_y - 0.35)
+    assert not wall.any()  # and no wall within 35 cm of it

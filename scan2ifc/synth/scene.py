@@ -690,9 +690,10 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     slab_thickness, wall_thickness : metres (default random 0.2-0.3 and 0.15-0.3)
     variety : draw more kinds of staircase (from a random stream of its own, so that
         ``variety=False`` scenes stay what they were): each flight side against its wall
-        (30 %) or 2-8 cm off it, a wall-side handrail on 60 %, and a style: concrete
-        (closed risers), steel stringers with open treads, stone or wood; a fixed
-        ``open_risers`` is kept
+        (30 %) or 2-8 cm off it, a wall-side handrail on 60 %, a style: concrete
+        (closed risers), steel stringers with open treads, stone or wood (a fixed
+        ``open_risers`` is kept), and on 30 % of turned stairs an open outer side of the
+        first flight with a railing
     **stair_kw : fixed design values for :func:`scan2ifc.synth.staircase.sample_design`
         (riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, handrail_height, well, landing_depth)
@@ -747,9 +748,13 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
             if open_r != (material in ("steel", "wood")):
                 material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
             design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
+            if k not in ("straight", "two_straight") and vr.random() < 0.3:
+                # the first flight's outer side open (a railing there, the wall 0.4-1.2 m away)
+                gaps["-y" if design.turn == "left" else "+y"] = float(vr.uniform(0.4, 1.2))
+                design = replace(design, open_side=True)
         designs.append({name: getattr(design, name) for name in (
             "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
-            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material")})
+            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material", "open_side")})
         if gaps is not None:
             designs[-1]["wall_gaps"] = gaps
         storey_height = design.storey_height

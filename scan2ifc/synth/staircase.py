@@ -60,6 +60,7 @@ class StairDesign:
     balusters: bool  # balusters at every tread, else posts only
     wall_handrail: bool  # a second handrail on the wall side
     material: str | None = None  # a key of STAIR_COLORS; None: drawn when built
+    open_side: bool = False  # the first flight's outer side stands free, with a railing (turned stairs)
 
     @property
     def ifc_type(self) -> str:
@@ -470,9 +471,11 @@ def build_staircase(mb: MeshBuilder, design: StairDesign, *, instance: int, rng:
     # stairs get theirs on the open side chosen by the scene (+1 = left here)
     inner = 1.0 if design.turn == "left" else -1.0
     ends = []
-    for f in flights:
+    for k, f in enumerate(flights):
         ends.append(build_flight_railing(mb, design, f, inner, instance=instance, balusters=design.balusters))
-        if design.wall_handrail:
+        if design.open_side and k == 0:
+            build_flight_railing(mb, design, f, -inner, instance=instance, balusters=design.balusters)
+        elif design.wall_handrail:
             build_flight_railing(mb, design, f, -inner, instance=instance, balusters=False, posts_only_wall=True)
     # join the inner handrails across the landings; level extensions at the bottom and the top
     for k in range(len(ends) - 1):
