@@ -268,3 +268,31 @@ def test_variety_opens_the_first_flights_outer_side_with_a_railing():
     assert rail.any()  # a railing along the open side
     wall = (s.triangle_label == Label.WALL) & along & (cy < edge_y) & (cy > edge_y - 0.35)
     assert not wall.any()  # and no wall within 35 cm of it
+
+
+def test_building_stations_stand_free_never_inside_walls():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import ifc_buildings as ib
+
+    mb = MeshBuilder()
+    mb.box((0, 0, -0.2), (10, 10, 0.0), Label.FLOOR)
+    mb.box((4.85, 0, 0.0), (5.15, 10, 3.0), Label.WALL)  # a wall across the room
+    mb.box((1, 1, 0.7), (2, 2, 0.75), Label.FURNITURE)  # a table top
+    for lo, hi in (((0, 0, 0), (0.2, 10, 3)), ((9.8, 0, 0), (10, 10, 3)), ((0, 0, 0), (10, 0.2, 3)),
+                   ((0, 9.8, 0), (10, 10, 3))):
+        mb.box(lo, hi, Label.WALL)  # the room's own walls
+    mb.box((0, 0, 3.0), (10, 10, 3.2), Label.CEILING)
+    v, t, lab, ins, _ = mb.arrays()
+    b = ib.Building("box", v, t, lab, ins, ())
+    rays = ib._Rays(v, t, np.zeros(3))
+    gx, gy = np.meshgrid(np.arange(0.05, 10, 0.1), np.arange(0.05, 10, 0.1))
+    floor = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.005)])
+    st = ib.free_stations(b, floor, rays)
+    assert len(st) > 1000
+    assert np.all(np.abs(st[:, 2] - 1.505) < 1e-9)
+    assert not np.any((st[:, 0] > 4.85 - 0.35) & (st[:, 0] < 5.15 + 0.35))  # not in or against the wall
+    assert not np.any((st[:, 0] > 1) & (st[:, 0] < 2) & (st[:, 1] > 1) & (st[:, 1] < 2))  # not over the table
+    assert not np.any((st[:, :2] < 0.54).any(axis=1) | (st[:, :2] > 9.46).any(axis=1))  # clear of the room's walls
