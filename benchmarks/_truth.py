@@ -161,7 +161,7 @@ class FamilyTally:
             for k, s in enumerate(case.stairs):
                 ks = {mk for t, _, mk in pairs if t.stair == k}
                 if len(s.flights) > 1 and ks:
-                    got = found[sorted(ks)[0]]
+                    got = found[min(ks)]
                     v["landings_ok"].append(len(got.landings) == s.landings)
 
     def cells(self) -> dict:

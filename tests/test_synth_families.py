@@ -201,7 +201,7 @@ def test_foot_frame_is_in_optical_axes_and_sees_the_first_tread():
         world = xyz @ pose[:3, :3].T + pose[:3, 3]
         lab = scan.cloud.attributes["label"]
         p = tread_point(f, 0)
-        a, c = _flight_frame(f, world)
+        a, _ = _flight_frame(f, world)
         first = (lab == Label.STAIR) & (a > 0) & (a < f.goings[0]) & (np.abs(world[:, 2] - p[2]) < 0.02)
         assert first.sum() > 30
         # far treads are sampled more sparsely than near ones

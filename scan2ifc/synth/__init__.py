@@ -17,9 +17,24 @@ more stair styles; ``write_truth`` / ``read_truth`` store the truth as versioned
 
 from .elevation import elevation_map
 from .rough import RoughSettings, rough_survey
-from .scanner import SCANNERS, GapBox, Mover, ScannerModel, class_colors, scan_mesh, stations_around
+from .scanner import (
+    SCANNERS,
+    GapBox,
+    Mover,
+    ScannerModel,
+    class_colors,
+    scan_mesh,
+    stations_around,
+)
 from .scene import STAIR_TYPE_NAMES, Scene, build_scene
-from .simulate import SimulatedScan, foot_camera, scan_scene, scene_stations, simulate, write_scan
+from .simulate import (
+    SimulatedScan,
+    foot_camera,
+    scan_scene,
+    scene_stations,
+    simulate,
+    write_scan,
+)
 from .staircase import STAIR_KINDS, StairDesign, sample_design
 from .truth import make_truth, read_truth, schema_path, stairs_from_truth, write_truth
 

@@ -51,7 +51,7 @@ def elevation_map(scene, *, stair: int = 0, cell: float = 0.02, margin: float = 
                 f"an index below {len(scene.stairs)}", stair)
     st = scene.stairs[stair]
     origin = np.asarray(scene.origin, float)
-    corners, starts = [], []
+    corners = []
     for f in st.flights:
         d = np.asarray(f.direction, float)
         left = np.array([-d[1], d[0]])
