@@ -20,6 +20,12 @@ within 2 sigma + 1 mm of the stated one.
     python benchmarks/bench_families.py                      # 3 scenes per family, truth labels
     python benchmarks/bench_families.py --scenes 6 --families clean,rough
     python benchmarks/bench_families.py --labels model       # the packaged classifier's labels
+    python benchmarks/bench_families.py --families ifc --ifc-models duplex,Office_A
+
+Run time on 2 shared cores: ``--scenes 6`` about 4 minutes once the IFC models are
+tessellated; the first run tessellates them (about 10 minutes, 7 of them for the
+3.2 M furniture triangles of the Janesville restaurant) into ``$SCAN2IFC_IFC_CACHE``.
+The IFC family scans each building ``min(--scenes, 2)`` times (different stations).
 """
 
 from __future__ import annotations
