@@ -9,6 +9,7 @@ Families (``--families``, default all):
 * ``elevation`` 2.5D elevation maps, one height per 2 cm cell
 * ``ifc``       virtual TLS scans of whole public IFC buildings in ../shared/data
   (:mod:`ifc_buildings`; skipped when the folder is absent)
+* ``ifc-rough`` rough surveys of the same buildings (a station per stair, people, a gap, strays)
 
 Every synthetic scene draws its stair from ``build_scene(variety=True)`` (flights against
 their walls or 2-8 cm off, wall-side handrails, concrete / steel-stringer / stone / wood).
@@ -44,7 +45,7 @@ from _truth import Case, FamilyTally, TruthStair, treads_seen, truth_from_parame
 from scan2ifc.stairs import extract_stairs  # noqa: E402
 from scan2ifc.synth import simulate  # noqa: E402
 
-FAMILIES = ("clean", "mobile", "rough", "foot", "elevation", "ifc")
+FAMILIES = ("clean", "mobile", "rough", "foot", "elevation", "ifc", "ifc-rough")
 TYPES = ("straight", "two_straight", "quarter_turn", "half_turn", "two_quarter_turn", "three_quarter_turn")
 METHODS = ("planes", "thesis")
 POINTS = {"clean": 400_000, "mobile": 300_000, "rough": 300_000, "foot": 217_088}
@@ -92,11 +93,12 @@ def synthetic_cases(family: str, count: int, base_seed: int = 100, n_points: int
 
 
 def cases(family: str, count: int, args):
-    if family == "ifc":
+    if family in ("ifc", "ifc-rough"):
         from ifc_buildings import MODELS, building_cases
 
         pick = [m for m in MODELS if not args.ifc_models or any(k.lower() in m.lower() for k in args.ifc_models.split(","))]
-        yield from building_cases(count, n_points=args.ifc_points, models=pick)
+        yield from building_cases(count, n_points=args.ifc_points, models=pick,
+                                  mode="rough" if family == "ifc-rough" else "tls")
         return
     yield from synthetic_cases(family, count, n_points=args.n_points)
 

@@ -317,20 +317,45 @@ def truth_stairs(b: Building) -> list[TruthStair]:
     return out
 
 
-def scan_building(b: Building, seed: int = 0, n_points: int = 600_000, noise: float = 0.003):
-    """A virtual TLS scan of a whole building: (cloud, stations)."""
+def scan_building(b: Building, seed: int = 0, n_points: int = 600_000, noise: float = 0.003, mode: str = "tls"):
+    """A virtual scan of a whole building: (cloud, stations).
+
+    ``mode="tls"``: every station of :func:`stations`. ``mode="rough"``: a rough survey
+    (:mod:`scan2ifc.synth.rough`): one station per stair drawn from those near the stairs,
+    two people on each stair (one walking), one data gap across a flight, 5-10 % strays
+    and the rough scanner's mixed pixels.
+    """
+    from types import SimpleNamespace
+
     from scan2ifc.synth import scan_mesh
+    from scan2ifc.synth.rough import flight_gap, people
 
     origin = np.round((b.vertices.min(0) + b.vertices.max(0)) / 2, 0)
     rays = _Rays(b.vertices, b.triangles, origin)
-    st = stations(b, rays, seed)
-    cloud = scan_mesh(b.vertices, b.triangles, b.label, b.instance, st, mode="tls", n_points=n_points, noise=noise,
-                      origin=origin, seed=seed, source=f"ifc:{b.name}")
+    kw = {}
+    if mode == "rough":
+        rng = np.random.default_rng([int(seed), 0x1FC, 0x2006])
+        near = stations(b, rays, seed, rooms=0)
+        shown = [s for k, s in enumerate(b.stairs, start=1) if np.any(b.instance == k) and s.flights]
+        n = max(1, min(len(near), len(shown)))
+        st = near[np.sort(rng.choice(len(near), n, replace=False))] if len(near) else stations(b, rays, seed)
+        movers, gaps = [], []
+        for s in shown:
+            movers += people(SimpleNamespace(stairs=(s,)), st, 2, 1, rng)[0]
+        if shown:
+            box, _ = flight_gap(SimpleNamespace(stairs=(shown[int(rng.integers(len(shown)))],)), rng)
+            gaps = [box] if box is not None else []
+        kw = {"movers": movers, "gaps": gaps, "outliers": float(rng.uniform(0.05, 0.10))}
+    else:
+        st = stations(b, rays, seed)
+    cloud = scan_mesh(b.vertices, b.triangles, b.label, b.instance, st, mode=mode, n_points=n_points, noise=noise,
+                      origin=origin, seed=seed, source=f"ifc:{b.name}", **kw)
     return cloud, st
 
 
-def building_cases(count: int = 1, n_points: int = 600_000, models=MODELS):
-    """:class:`Case` per model (``min(count, 2)`` scans each, different stations), skipping absent files."""
+def building_cases(count: int = 1, n_points: int = 600_000, models=MODELS, mode: str = "tls"):
+    """:class:`Case` per model (``min(count, 2)`` scans each, different stations), skipping absent files;
+    ``mode`` as :func:`scan_building`."""
     for rel in models:
         path = SHARED / rel
         if not path.is_file():
@@ -340,13 +365,14 @@ def building_cases(count: int = 1, n_points: int = 600_000, models=MODELS):
             print(f"{rel}: no stair geometry (the model's stairs do not tessellate): skipped", flush=True)
             continue
         for j in range(max(1, min(count, 2))):
-            cloud, st = scan_building(b, seed=j, n_points=n_points)
+            cloud, st = scan_building(b, seed=j, n_points=n_points, mode=mode)
             labels = cloud.attributes["label"]
             stairs = truth_stairs(b)
             for s in stairs:
                 for f in s.flights:
                     f.seen = treads_seen(f, cloud.xyz, labels)
-            yield Case(f"ifc-{Path(rel).stem[:24]}-{j}", cloud, stairs, labels, True, {"stations": len(st)})
+            tag = "ifc" if mode == "tls" else f"ifc-{mode}"
+            yield Case(f"{tag}-{Path(rel).stem[:24]}-{j}", cloud, stairs, labels, True, {"stations": len(st)})
 
 
 def main() -> int:
