@@ -108,13 +108,13 @@ def match_flights(truth: list[TruthStair], found, positional: bool = True, max_d
         return pairs, len(meas) - len(used)
     cand = []
     for i, t in enumerate(tfl):
-        for j, (k, m) in enumerate(meas):
+        for j, (_k, m) in enumerate(meas):
             dot = float(np.dot(t.direction, np.asarray(m.direction, float)))
             d = float(np.linalg.norm(_mid(t) - _mid(m)))
             if dot > math.cos(math.radians(45)) and d < max_dist + 0.25 * t.going * t.risers:
                 cand.append((d, i, j))
     taken_t = set()
-    for d, i, j in sorted(cand):
+    for _d, i, j in sorted(cand):
         if i in taken_t or j in used:
             continue
         taken_t.add(i)

@@ -290,7 +290,7 @@ def stations(b: Building, rays: _Rays, seed: int = 0, rooms: int = 3) -> np.ndar
         # nothing to stand on near the stairs (a model of the stair alone): around each one
         from scan2ifc.synth import stations_around
 
-        for k, s in enumerate(b.stairs, start=1):
+        for k, _s in enumerate(b.stairs, start=1):
             mask = b.instance == k
             if mask.any():
                 out += list(stations_around(b.vertices[np.unique(b.triangles[mask])], count=3))

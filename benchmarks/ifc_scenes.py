@@ -101,7 +101,6 @@ def stair_scene(exp: Expected, margin: float = 2.0):
             if s is None:
                 continue
             v, f = s
-            c = v[f].mean(axis=1)
             vmin, vmax = v[f].min(axis=1), v[f].max(axis=1)
             near = np.all(vmax >= box_lo, axis=1) & np.all(vmin <= box_hi, axis=1)
             if near.any():

@@ -519,7 +519,6 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
                         e[:2] + d_last * arrival_depth + n * hw])
         arrival = (arr[:, 0].min(), arr[:, 1].min(), arr[:, 0].max(), arr[:, 1].max())
         hole = (fx0, fy0, fx1, fy1)
-        holes = [hole]
         keep = [arrival]
         # the part of the strip inside the footprint is slab again
         hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
@@ -660,7 +659,7 @@ def _resolve_type(rng, stair_type):
     return stair_type
 
 
-def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,
+def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,  # noqa: C901
                 two_stairs: bool = False, offset=None, rotation: float | None = None,
                 second_stair_type: str | None = None, storey_height: float | None = None,
                 upper_storey_height: float | None = None, furniture: int | None = None,

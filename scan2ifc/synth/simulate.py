@@ -168,8 +168,9 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     if mode == "elevation":
         check_param(len(scene.stairs) > 0, "stair_type", "simulate", "a staircase for mode='elevation'", stair_type)
         cloud = elevation_map(scene, noise=noise, seed=seed, **dict(elevation_kw or {}))
-        return _finish(scene, cloud, seed, mode, noise, np.zeros((0, 3)), turn, frame, None,
-                       {"elevation": dict(elevation_kw or {})}, stair_type)
+        return _finish(scene=scene, cloud=cloud, seed=seed, mode=mode, noise=noise, st=np.zeros((0, 3)), turn=turn,
+            frame=frame, pose=None, extra_info={"elevation": dict(elevation_kw or {})},
+            stair_type=stair_type)
     if mode == "rough":
         st, rough_kw, extra_info = rough_survey(scene, rough, seed)
         if stations is not None:
@@ -198,7 +199,8 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
         pose[:3, 3] = st[0]
         scan_kw["roll"] = roll
     cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **scan_kw)
-    return _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, stair_type)
+    return _finish(scene=scene, cloud=cloud, seed=seed, mode=mode, noise=noise, st=st, turn=turn, frame=frame,
+        pose=pose, extra_info=extra_info, stair_type=stair_type)
 
 
 def _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, stair_type) -> SimulatedScan:
