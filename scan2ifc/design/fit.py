@@ -39,7 +39,6 @@ written as measured (:func:`model_from_measurement`, template
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from collections.abc import Mapping
@@ -49,8 +48,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import ParameterError, check_param
-from ..types import Flight, FlightModel, LandingModel, StairModel, StairParameters
-from .templates import DEFAULT_TOLERANCES, StairTemplate, left_of, load_template, load_templates
+from ..types import FlightModel, LandingModel, StairModel, StairParameters
+from .agreement import COVERAGE, Disagreement, FitAgreement, _unit, _with_agreement, compare_with_measurement
+from .residuals import _bound_and_guess_notes, _residuals, _riser_points
+from .templates import StairTemplate, left_of, load_template, load_templates
 
 log = logging.getLogger(__name__)
 
@@ -59,198 +60,6 @@ AS_MEASURED = "AS_MEASURED"
 
 #: plan area (m2) below which a measured landing is written as no slab at all
 MIN_LANDING_AREA = 0.01
-
-#: coverage factor of the measured uncertainty when a fitted value is compared with it
-#: (the code checks' default k = 2, about 95 %)
-COVERAGE = 2.0
-
-
-# --------------------------------------------------------------------------- agreement
-@dataclass(frozen=True)
-class Disagreement:
-    """One fitted value next to the measured one.
-
-    quantity : ``risers``, ``riser_height``, ``going``, ``width``, ``direction`` (degrees),
-        ``flight_start``, ``landing_elevation``, ``landing_depth``, ``landing_width``,
-        ``bottom_elevation``, ``top_elevation``, ``flights``, or ``bound`` / ``unmeasured``
-        (a fitted parameter on its bound, or one no observation determined).
-    where : ``"flight 2"``, ``"landing 1"``, ``"stair"`` or the parameter's name.
-    fitted, measured : the values (``measured`` None when nothing was measured).
-    allowed : the largest difference that agrees: ``coverage`` x the measured
-        uncertainty plus the template's tolerance (0 for ``bound`` and ``unmeasured``).
-    unit : ``"m"``, ``"deg"`` or ``"1"``.
-    """
-
-    quantity: str
-    where: str
-    fitted: float
-    measured: float | None
-    allowed: float
-    unit: str = "m"
-
-    @property
-    def difference(self) -> float:
-        if self.measured is None:
-            return math.inf
-        return abs(float(self.fitted) - float(self.measured))
-
-    @property
-    def ratio(self) -> float:
-        """Difference over what is allowed: at most 1 agrees."""
-        if self.quantity in ("bound", "unmeasured"):
-            return math.inf
-        d = self.difference
-        if d <= 1e-12:
-            return 0.0
-        return d / self.allowed if self.allowed > 0 else math.inf
-
-    @property
-    def agrees(self) -> bool:
-        return self.ratio <= 1.0
-
-    def text(self) -> str:
-        def f(x):
-            if x is None:
-                return "not measured"
-            return {"m": f"{1000 * x:.1f} mm", "deg": f"{x:.1f} deg"}.get(self.unit, f"{x:g}")
-
-        if self.quantity == "bound":
-            seen = "" if self.measured is None else f" (measured {f(self.measured)})"
-            return f"{self.where} ends on its bound {f(self.fitted)}{seen}"
-        if self.quantity == "unmeasured":
-            return f"{self.where} was not measured: the template's {f(self.fitted)} would be written"
-        if self.quantity == "flight_start":
-            return f"{self.where} starts {f(self.difference)} from the measured start (+- {f(self.allowed)} allowed)"
-        if self.quantity == "direction":
-            return f"{self.where} runs {f(self.difference)} off the measured direction (+- {f(self.allowed)} allowed)"
-        return (f"{self.where} {self.quantity.replace('_', ' ')}: fitted {f(self.fitted)}, measured {f(self.measured)} "
-                f"(+- {f(self.allowed)} allowed)")
-
-
-@dataclass(frozen=True)
-class FitAgreement:
-    """Every fitted value of one stair against the measurement (see :class:`Disagreement`)."""
-
-    rows: tuple[Disagreement, ...] = ()
-
-    @property
-    def agrees(self) -> bool:
-        return all(r.agrees for r in self.rows)
-
-    @property
-    def failures(self) -> tuple[Disagreement, ...]:
-        return tuple(sorted((r for r in self.rows if not r.agrees), key=lambda r: -r.ratio))
-
-    @property
-    def worst(self) -> Disagreement | None:
-        """The row with the largest difference relative to what is allowed (None without rows)."""
-        return max(self.rows, key=lambda r: r.ratio, default=None)
-
-
-def _angle_deg(a, b) -> float:
-    a, b = _unit(a), _unit(b)
-    return abs(math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))))
-
-
-def _tolerances_of(model: StairModel, tolerances: Mapping[str, float] | None) -> dict[str, float]:
-    if tolerances is not None:
-        return {**DEFAULT_TOLERANCES, **dict(tolerances)}
-    try:
-        return dict(load_templates()[model.template].tolerances)
-    except Exception:  # a user's design, AS_MEASURED: the named defaults
-        return dict(DEFAULT_TOLERANCES)
-
-
-def compare_with_measurement(model: StairModel, params: StairParameters | None = None, *,
-                             tolerances: Mapping[str, float] | None = None,
-                             coverage: float = COVERAGE) -> FitAgreement:
-    """Every value ``model`` would write next to what ``params`` (default ``model.measured``) measured.
-
-    Each row allows ``coverage`` x the measured standard uncertainty plus the
-    tolerance of its quantity (``tolerances``, else the model's shipped
-    template's, else :data:`~scan2ifc.design.templates.DEFAULT_TOLERANCES`).
-    A model without a measurement gives no rows.
-    """
-    params = model.measured if params is None else params
-    if params is None:
-        return FitAgreement(())
-    tol = _tolerances_of(model, tolerances)
-    k = float(coverage)
-    rows: list[Disagreement] = []
-
-    def sig(m) -> float:
-        u = float(getattr(m, "uncertainty", 0.0) or 0.0)
-        return u if math.isfinite(u) else 0.0
-
-    if len(model.flights) != len(params.flights):
-        rows.append(Disagreement("flights", "stair", len(model.flights), len(params.flights), 0.0, "1"))
-        return FitAgreement(tuple(rows))
-    for i, (fm, f) in enumerate(zip(model.flights, params.flights)):
-        w = f"flight {i + 1}"
-        rows.append(Disagreement("risers", w, fm.risers, f.risers, tol["risers"], "1"))
-        rows.append(Disagreement("riser_height", w, fm.riser_height, float(f.riser_height.value),
-                                 k * sig(f.riser_height) + tol["riser_height"]))
-        if fm.treads > 0 and f.treads > 0:
-            rows.append(Disagreement("going", w, fm.going, float(f.going.value), k * sig(f.going) + tol["going"]))
-        rows.append(Disagreement("width", w, fm.width, float(f.width.value), k * sig(f.width) + tol["width"]))
-        rows.append(Disagreement("direction", w, _angle_deg(fm.direction, f.direction), 0.0,
-                                 tol["direction_deg"], "deg"))
-        # the start's own uncertainty: across the flight its centre line (half the width's, the two
-        # side edges erring apart), along it the first riser's place (the going's)
-        s_start = math.hypot(sig(f.width) / 2, sig(f.going))
-        rows.append(Disagreement("flight_start", w, float(np.linalg.norm(np.subtract(fm.start, f.start))), 0.0,
-                                 k * s_start + tol["flight_start"]))
-    # a model landing and the measured one below the same flight's top
-    by_below = {l.flight_below: l for l in params.landings if l.flight_below is not None}
-    for j, lm in enumerate(model.landings):
-        w = f"landing {j + 1}"
-        ml = by_below.get(lm.flight_below)
-        if ml is None and len(params.landings) == len(model.landings):
-            ml = params.landings[j]
-        if ml is not None:
-            rows.append(Disagreement("landing_elevation", w, lm.elevation, float(ml.elevation.value),
-                                     k * sig(ml.elevation) + tol["landing_elevation"]))
-            if len(ml.outline) >= 3 and lm.flight_below is not None and 0 <= lm.flight_below < len(model.flights):
-                d = _unit(model.flights[lm.flight_below].direction)
-                for q, axis in (("landing_depth", d), ("landing_width", left_of(d))):
-                    a = np.asarray(lm.outline, float) @ axis
-                    b = np.asarray(ml.outline, float) @ axis
-                    rows.append(Disagreement(q, w, float(a.max() - a.min()), float(b.max() - b.min()),
-                                             tol["landing_depth"]))
-        elif lm.flight_below is not None and 0 <= lm.flight_below < len(params.flights):
-            # no landing measured: it stands where the measured flight below ends
-            f = params.flights[lm.flight_below]
-            top = float(f.start[2]) + f.rise
-            rows.append(Disagreement("landing_elevation", w, lm.elevation, top,
-                                     k * sig(f.riser_height) * math.sqrt(max(f.risers, 1)) + tol["landing_elevation"]))
-    if params.top_elevation.value > params.bottom_elevation.value and len(model.storey_elevations) >= 2:
-        rows.append(Disagreement("bottom_elevation", "stair", model.storey_elevations[0],
-                                 float(params.bottom_elevation.value),
-                                 k * sig(params.bottom_elevation) + tol["storey_elevation"]))
-        rows.append(Disagreement("top_elevation", "stair", model.storey_elevations[-1],
-                                 float(params.top_elevation.value),
-                                 k * sig(params.top_elevation) + tol["storey_elevation"]))
-    return FitAgreement(tuple(rows))
-
-
-def _with_agreement(model: StairModel, agreement: FitAgreement, warnings: tuple[str, ...] = ()) -> StairModel:
-    """The model with its worst disagreement among the residuals (and warnings, if any)."""
-    res = dict(model.residuals)
-    worst = agreement.worst
-    finite = [r for r in agreement.rows if math.isfinite(r.ratio)]
-    res["agreement_worst_ratio"] = max((r.ratio for r in finite), default=0.0)
-    res["agreement_worst_difference"] = max((r.difference for r in finite if r.unit == "m"), default=0.0)
-    if worst is not None and not math.isfinite(worst.ratio):
-        res["agreement_worst_ratio"] = math.inf
-    return dataclasses.replace(model, residuals=res, warnings=tuple(model.warnings) + tuple(warnings))
-
-
-def _unit(d) -> np.ndarray:
-    d = np.asarray(d, float)[:2]
-    n = float(np.linalg.norm(d))
-    if not n > 0:
-        raise ParameterError(f"The 'direction' of a measured flight must be a non-zero plan vector. Got {tuple(d)!r} instead.")
-    return d / n
 
 
 def measured_turns(params: StairParameters) -> tuple[int, ...]:
@@ -267,16 +76,6 @@ def measured_turns(params: StairParameters) -> tuple[int, ...]:
             q = 180 if side >= 0 else -180
         out.append(q)
     return tuple(out)
-
-
-def _riser_points(f: Flight) -> np.ndarray:
-    """(risers, 2) measured plan positions of every riser on the centre line."""
-    d = _unit(f.direction)
-    if len(f.goings) == max(f.risers - 1, 0) and f.goings:
-        c = np.concatenate([[0.0], np.cumsum(f.goings)])
-    else:
-        c = np.arange(f.risers) * float(f.going.value)
-    return np.asarray(f.start[:2], float) + c[:, None] * d
 
 
 def candidate_templates(params: StairParameters, templates: Mapping[str, StairTemplate]) -> list[StairTemplate]:
@@ -338,11 +137,7 @@ def fit_template(
     what is allowed: at most 1) and ``agreement_worst_difference`` (metres);
     ``warnings`` says what could not be fitted.
     """
-    func = "fit_template"
-    check_param(isinstance(params, StairParameters), "params", func, "a StairParameters", type(params).__name__)
-    check_param(len(params.flights) > 0, "params", func, "a stair with at least one flight", params.name)
-    check_param(max_nfev >= 1, "max_nfev", func, "an int in [1, inf)", max_nfev)
-    check_param(isinstance(coverage, (int, float)) and coverage >= 0, "coverage", func, "a float in [0, inf)", coverage)
+    _check_fit_arguments(params, max_nfev, coverage)
     fixed = dict(fixed or {})
     who = params.name or "stair"
     if template is not None:
@@ -353,25 +148,50 @@ def fit_template(
         pool = load_templates(templates or None)
         cands = candidate_templates(params, pool)
         if not cands:
-            reason = (f"no template has {len(params.flights)} flights with winders "
-                      f"{[bool(f.winder) for f in params.flights]}")
-            if not fallback:
-                raise ParameterError(
-                    f"The 'params' parameter of fit_template must describe a stair some template has: no design has "
-                    f"{len(params.flights)} flights with winders {[f.winder for f in params.flights]}. "
-                    f"Got {params.name or 'a stair'} instead; pass template= with your own design file."
-                )
-            log.warning("%s: %s; writing the stair as measured", who, reason)
-            return model_from_measurement(params, warning=f"{reason}: written as measured")
-        turns = measured_turns(params)
-        exact = cands[0].flight_turns == turns
-        if exact:
-            log.info("%s: template %s matches the measured layout", who, cands[0].name)
-        else:
-            log.warning("%s: no template has the measured turns %s; fitting %d candidates", who, turns, len(cands))
+            return _no_design_has_the_flights(params, fallback, who)
+        exact = _matches_the_layout(params, cands, who)
     if not verify:
         fits = [_fit(params, t, fixed, max_nfev)[0] for t in (cands[:1] if exact else cands)]
         return min(fits, key=lambda m: m.residuals["cost"])
+    return _first_agreeing_fit(params, cands, fixed, max_nfev, exact, coverage=coverage, fallback=fallback, who=who)
+
+
+def _check_fit_arguments(params, max_nfev: int, coverage: float) -> None:
+    func = "fit_template"
+    check_param(isinstance(params, StairParameters), "params", func, "a StairParameters", type(params).__name__)
+    check_param(len(params.flights) > 0, "params", func, "a stair with at least one flight", params.name)
+    check_param(max_nfev >= 1, "max_nfev", func, "an int in [1, inf)", max_nfev)
+    check_param(isinstance(coverage, (int, float)) and coverage >= 0, "coverage", func, "a float in [0, inf)", coverage)
+
+
+def _no_design_has_the_flights(params: StairParameters, fallback: bool, who: str) -> StairModel:
+    """The stair as measured (or the error) when no design has the measured flights and winders."""
+    reason = (f"no template has {len(params.flights)} flights with winders "
+              f"{[bool(f.winder) for f in params.flights]}")
+    if not fallback:
+        raise ParameterError(
+            f"The 'params' parameter of fit_template must describe a stair some template has: no design has "
+            f"{len(params.flights)} flights with winders {[f.winder for f in params.flights]}. "
+            f"Got {params.name or 'a stair'} instead; pass template= with your own design file."
+        )
+    log.warning("%s: %s; writing the stair as measured", who, reason)
+    return model_from_measurement(params, warning=f"{reason}: written as measured")
+
+
+def _matches_the_layout(params: StairParameters, cands: list[StairTemplate], who: str) -> bool:
+    """Whether the best candidate has the measured turns (logged either way)."""
+    turns = measured_turns(params)
+    exact = cands[0].flight_turns == turns
+    if exact:
+        log.info("%s: template %s matches the measured layout", who, cands[0].name)
+    else:
+        log.warning("%s: no template has the measured turns %s; fitting %d candidates", who, turns, len(cands))
+    return exact
+
+
+def _first_agreeing_fit(params: StairParameters, cands: list[StairTemplate], fixed: Mapping[str, float],
+                        max_nfev: int, exact: bool, *, coverage: float, fallback: bool, who: str) -> StairModel:
+    """The first fitted design that agrees with the measurement, else the stair as measured (or the error)."""
     rejected: list[str] = []
     tried = _ordered_fits(params, cands, fixed, max_nfev, exact)
     for tpl, model, notes in tried:
@@ -396,6 +216,8 @@ def fit_template(
         )
     log.warning("%s: %s; writing the stair as measured", who, reason)
     return model_from_measurement(params, warning=f"{reason}: written as measured")
+
+
 
 
 def _ordered_fits(params, cands, fixed, max_nfev, exact):
@@ -469,7 +291,67 @@ def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
         )
 
 
-def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float], max_nfev: int) -> StairModel:  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
+
+@dataclass(frozen=True)
+class _StoreyLevels:
+    """The floor the stair starts from, the one it reaches, and the equal riser height between."""
+
+    bottom: float
+    top: float
+    riser_height: float
+
+
+@dataclass(frozen=True)
+class _Observations:
+    """What the fit answers to: riser positions ``(flight, riser, plan point)``, widths, landing outlines."""
+
+    risers: tuple[tuple[int, int, np.ndarray], ...]
+    widths: np.ndarray
+    landings: tuple[tuple[int, np.ndarray], ...]
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The design with its free parameters as the solver's vector: plan offset, heading, then ``free``.
+
+    Plan positions are relative to ``ref`` (the first measured start): survey coordinates are large.
+    """
+
+    tpl: StairTemplate
+    values: Mapping[str, float]
+    free: tuple[str, ...]
+    levels: _StoreyLevels
+    ref: np.ndarray
+
+    def model_of(self, x) -> StairModel:
+        v = dict(self.values)
+        v.update(dict(zip(self.free, x[3:])))
+        v["riser_height"] = self.levels.riser_height
+        return self.tpl.build(v, origin=(self.ref[0] + x[0], self.ref[1] + x[1], self.levels.bottom),
+                              direction=(math.cos(x[2]), math.sin(x[2])), top_elevation=self.levels.top, check=False)
+
+    def residual(self, x, obs: _Observations) -> np.ndarray:
+        m = self.model_of(x)
+        out = []
+        for i, r, pnt in obs.risers:
+            fm = m.flights[i]
+            d = np.asarray(fm.direction)
+            q = np.asarray(fm.start[:2]) + d * r * fm.going
+            out += list(q - pnt)
+        out += list(m.flights[0].width - obs.widths)
+        for j, outline in obs.landings:
+            lm = m.landings[j]
+            fb = m.flights[lm.flight_below]
+            d = np.asarray(fb.direction)
+            for axis in (d, left_of(d)):
+                a = np.asarray(lm.outline) @ axis
+                b = outline @ axis
+                out.append((a.max() - a.min()) - (b.max() - b.min()))
+        return np.asarray(out)
+
+
+def _design_values(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]) -> dict[str, float]:
+    """The template's defaults, ``fixed`` over them, and the riser counts from the measurement."""
     mf = params.flights
     values = tpl.defaults()
     unknown = sorted(set(fixed) - set(values))
@@ -489,32 +371,42 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
             # a winder flight has k wedges and k - 1 risers (scan2ifc.design.templates)
             values[f"winder_steps_{k + 1}"] = float(mf[k].risers + 1)
             k += 1
+    return values
+
+
+def _storey_levels(params: StairParameters) -> _StoreyLevels:
+    """The measured floors where there are any, else the flights themselves."""
+    mf = params.flights
     total = sum(f.risers for f in mf)
-    # storey levels: the measured floors where there are any, else the flights themselves
     z0 = float(params.bottom_elevation.value)
     top = float(params.top_elevation.value)
     measured_rise = sum(f.rise for f in mf)
     if not top > z0:  # storey levels not measured
         z0 = float(mf[0].start[2])
         top = z0 + measured_rise
-    h = (top - z0) / total
+    return _StoreyLevels(bottom=z0, top=top, riser_height=(top - z0) / total)
 
-    # straight observations
+
+def _observations(params: StairParameters, tpl: StairTemplate) -> _Observations:
     obs_pts = []  # (model flight index, riser index, measured (2,))
-    for i, f in enumerate(mf):
+    for i, f in enumerate(params.flights):
         if f.winder:
             obs_pts.append((i, 0, np.asarray(f.start[:2], float)))
         else:
             for r, pnt in enumerate(_riser_points(f)):
                 obs_pts.append((i, r, pnt))
-    widths = np.array([float(f.width.value) for f in mf])
+    widths = np.array([float(f.width.value) for f in params.flights])
     landing_obs = []
     if len(params.landings) == tpl.n_landings:
         for j, l in enumerate(params.landings):
             if len(l.outline) >= 3:
                 landing_obs.append((j, np.asarray(l.outline, float)))
+    return _Observations(risers=tuple(obs_pts), widths=widths, landings=tuple(landing_obs))
 
-    # initial values
+
+def _initial_values(params: StairParameters, tpl: StairTemplate, widths: np.ndarray) -> dict[str, float]:
+    """Starting values measured directly: the median going and width, landing lengths and wells from the gaps."""
+    mf = params.flights
     straight = [f for f in mf if not f.winder] or list(mf)
     goings = np.concatenate([np.asarray(f.goings, float) if f.goings else [float(f.going.value)] for f in straight])
     init = {"going": float(np.median(goings)), "width": float(np.median(widths))}
@@ -540,7 +432,28 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
             if ext is not None:
                 init[f"landing_length_{j}"] = ext
             init[f"well_{j}"] = max(abs(float(gap @ left_of(da))) - init["width"], 0.0)
+    return init
 
+
+def _solver_start(params: StairParameters, tpl: StairTemplate, free: list[str],
+                  values: Mapping[str, float]) -> tuple[list[float], list[float], list[float]]:
+    """The solver's start vector (absolute plan position, heading, free values) and its bounds."""
+    mf = params.flights
+    d0 = _unit(mf[0].direction)
+    x_init = [float(mf[0].start[0]), float(mf[0].start[1]), math.atan2(d0[1], d0[0])] + [values[n] for n in free]
+    lo = [-np.inf, -np.inf, -np.inf] + [(-np.inf if tpl.parameters[n].min is None else tpl.parameters[n].min) for n in free]
+    hi = [np.inf, np.inf, np.inf] + [(np.inf if tpl.parameters[n].max is None else tpl.parameters[n].max) for n in free]
+    # keep the start strictly inside the bounds (least_squares requires it)
+    x_init = [min(max(x, l + 1e-9 if np.isfinite(l) else x), u - 1e-9 if np.isfinite(u) else x)
+              for x, l, u in zip(x_init, lo, hi)]
+    return x_init, lo, hi
+
+
+def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float], max_nfev: int) -> StairModel:
+    values = _design_values(params, tpl, fixed)
+    levels = _storey_levels(params)
+    obs = _observations(params, tpl)
+    init = _initial_values(params, tpl, obs.widths)
     free = [n for n, tp in tpl.parameters.items()
             if tp.fitted and n != "riser_height" and n not in fixed]
     for n in free:
@@ -549,48 +462,16 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
             lo = -np.inf if tp.min is None else tp.min
             hi = np.inf if tp.max is None else tp.max
             values[n] = float(np.clip(init[n], lo, hi))
-    d0 = _unit(mf[0].direction)
-    x_init = [float(mf[0].start[0]), float(mf[0].start[1]), math.atan2(d0[1], d0[0])] + [values[n] for n in free]
-    lo = [-np.inf, -np.inf, -np.inf] + [(-np.inf if tpl.parameters[n].min is None else tpl.parameters[n].min) for n in free]
-    hi = [np.inf, np.inf, np.inf] + [(np.inf if tpl.parameters[n].max is None else tpl.parameters[n].max) for n in free]
-    # keep the start strictly inside the bounds (least_squares requires it)
-    x_init = [min(max(x, l + 1e-9 if np.isfinite(l) else x), u - 1e-9 if np.isfinite(u) else x)
-              for x, l, u in zip(x_init, lo, hi)]
-    # work relative to the first measured start: survey coordinates are large
-    ref = np.array(x_init[:2])
-
-    def model_of(x) -> StairModel:
-        v = dict(values)
-        v.update(dict(zip(free, x[3:])))
-        v["riser_height"] = h
-        return tpl.build(v, origin=(ref[0] + x[0], ref[1] + x[1], z0),
-                         direction=(math.cos(x[2]), math.sin(x[2])), top_elevation=top, check=False)
-
-    def residual(x) -> np.ndarray:
-        m = model_of(x)
-        out = []
-        for i, r, pnt in obs_pts:
-            fm = m.flights[i]
-            d = np.asarray(fm.direction)
-            q = np.asarray(fm.start[:2]) + d * r * fm.going
-            out += list(q - pnt)
-        out += list(m.flights[0].width - widths)
-        for j, outline in landing_obs:
-            lm = m.landings[j]
-            fb = m.flights[lm.flight_below]
-            d = np.asarray(fb.direction)
-            for axis in (d, left_of(d)):
-                a = np.asarray(lm.outline) @ axis
-                b = outline @ axis
-                out.append((a.max() - a.min()) - (b.max() - b.min()))
-        return np.asarray(out)
-
+    x_init, lo, hi = _solver_start(params, tpl, free, values)
+    problem = _Problem(tpl=tpl, values=values, free=tuple(free), levels=levels, ref=np.array(x_init[:2]))
     x0 = np.array(x_init, float)
     x0[:2] = 0.0
     lo_a, hi_a = np.array(lo, float), np.array(hi, float)
-    sol = least_squares(residual, x0, bounds=(lo_a, hi_a), method="trf", max_nfev=max_nfev, x_scale="jac")
-    model = model_of(sol.x)
-    res = _residuals(params, model, obs_pts, widths, h, top - z0, top, z0)
+    sol = least_squares(problem.residual, x0, bounds=(lo_a, hi_a), method="trf", max_nfev=max_nfev, x_scale="jac",
+                        args=(obs,))
+    model = problem.model_of(sol.x)
+    z0, top, h = levels.bottom, levels.top, levels.riser_height
+    res = _residuals(params, model, list(obs.risers), obs.widths, h, top - z0, top, z0)
     res["cost"] = float(sol.cost)
     res["nfev"] = float(sol.nfev)
     notes = _bound_and_guess_notes(tpl, free, sol, init, values, model, params)
@@ -606,88 +487,6 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
         measured=params,
         name=params.name,
     ), notes
-
-
-def _ineffective(tpl: StairTemplate, name: str, value: float, width: float) -> bool:
-    """A quarter landing's length below the width changes nothing (the landing is ``max(length, width)`` deep)."""
-    if not name.startswith("landing_length_"):
-        return False
-    j = int(name.rsplit("_", 1)[1])
-    turns = [p.turn for p in tpl.layout if p.kind == "landing"]
-    return 0 < j <= len(turns) and abs(turns[j - 1]) == 90 and value <= width + 1e-9
-
-
-def _bound_and_guess_notes(tpl, free, sol, init, values, model, params) -> tuple[Disagreement, ...]:
-    """Failed-fit rows: a fitted parameter on its bound, or one no observation determined.
-
-    A bound of 0 is a physical limit (a stair without a well has well 0), not a
-    design's: a value there is an answer. The template's default kept for a
-    parameter whose column of the Jacobian is zero was never measured.
-    """
-    notes = []
-    width = model.flights[0].width
-    jac = np.asarray(sol.jac, float) if getattr(sol, "jac", None) is not None else None
-    scale = float(np.abs(jac).max()) if jac is not None and jac.size else 0.0
-    for i, n in enumerate(free):
-        v = float(sol.x[3 + i])
-        if _ineffective(tpl, n, v, width):
-            continue
-        tp = tpl.parameters[n]
-        lo, hi = tp.min, tp.max
-        span = (hi - lo) if lo is not None and hi is not None else 1.0
-        eps = max(1e-6, 1e-3 * span)
-        meas = init.get(n)
-        if (lo is not None and lo != 0.0 and v - lo <= eps) or (hi is not None and hi - v <= eps):
-            notes.append(Disagreement("bound", n, v, meas, 0.0))
-            continue
-        if jac is not None and scale > 0 and float(np.abs(jac[:, 3 + i]).max()) <= 1e-9 * scale and n not in init:
-            notes.append(Disagreement("unmeasured", n, v, None, 0.0))
-    return tuple(notes)
-
-
-def _rms(a) -> float:
-    a = np.asarray(a, float)
-    return float(np.sqrt(np.mean(a ** 2))) if a.size else 0.0
-
-
-def _residuals(params, model, obs_pts, widths, h, storey_height, top, z0) -> dict[str, float]:
-    mf = params.flights
-    dist = []
-    for i, r, pnt in obs_pts:
-        fm = model.flights[i]
-        q = np.asarray(fm.start[:2]) + np.asarray(fm.direction) * r * fm.going
-        dist.append(float(np.linalg.norm(q - pnt)))
-    rh = np.concatenate([np.asarray(f.riser_heights, float) - h for f in mf if f.riser_heights] or [np.zeros(0)])
-    go = np.concatenate([np.asarray(f.goings, float) - fm.going
-                         for f, fm in zip(mf, model.flights) if f.goings and not f.winder] or [np.zeros(0)])
-    starts = [float(np.linalg.norm(np.asarray(f.start) - np.asarray(fm.start))) for f, fm in zip(mf, model.flights)]
-    dirs = []
-    for f, fm in zip(mf, model.flights):
-        a, b = _unit(f.direction), np.asarray(fm.direction)
-        dirs.append(abs(math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b)))))
-    lev = []
-    ext = []
-    if len(params.landings) == len(model.landings):
-        for l, lm in zip(params.landings, model.landings):
-            lev.append(abs(float(l.elevation.value) - lm.elevation))
-            if len(l.outline) >= 3:
-                d = np.asarray(model.flights[lm.flight_below].direction)
-                for axis in (d, left_of(d)):
-                    a = np.asarray(lm.outline) @ axis
-                    b = np.asarray(l.outline, float) @ axis
-                    ext.append(abs((a.max() - a.min()) - (b.max() - b.min())))
-    return {
-        "riser_position_rms": _rms(dist),
-        "riser_position_max": float(max(dist)) if dist else 0.0,
-        "riser_height_rms": _rms(rh),
-        "going_rms": _rms(go),
-        "width_rms": _rms(widths - model.flights[0].width),
-        "flight_start_max": float(max(starts)),
-        "direction_max_deg": float(max(dirs)),
-        "landing_elevation_max": float(max(lev)) if lev else 0.0,
-        "landing_extent_max": float(max(ext)) if ext else 0.0,
-        "rise_misfit": float(storey_height - sum(f.risers for f in model.flights) * h),
-    }
 
 
 __all__ = ["fit_template", "candidate_templates", "measured_turns", "compare_with_measurement", "model_from_measurement",

@@ -54,7 +54,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, ReadError
-from ..types import FlightModel, LandingModel, StairModel
+from ..types import StairModel
+from .layout import Part, flight_end, left_of, riser_counts, rot, walk_up, winder_geometry
 
 log = logging.getLogger(__name__)
 
@@ -123,12 +124,6 @@ class TemplateParameter:
                 f"The {self.name!r} parameter of {where} must be a {self.unit} value in "
                 f"[{self.min}, {self.max}]. Got {value!r} instead."
             )
-
-
-@dataclass(frozen=True)
-class Part:
-    kind: str  # "flight", "landing" or "winder"
-    turn: float = 0.0  # degrees, + = left (counter-clockwise walking up)
 
 
 @dataclass(frozen=True)
@@ -368,117 +363,6 @@ def load_templates(folder: str | Path | None = None) -> dict[str, StairTemplate]
     return {t.name: t for t in _load_dir(str(folder))}
 
 
-# --------------------------------------------------------------------------- geometry
-def rot(d: np.ndarray, deg: float) -> np.ndarray:
-    """Plan vector ``d`` turned by ``deg`` degrees counter-clockwise (exact for multiples of 90)."""
-    q = deg / 90.0
-    if abs(q - round(q)) < 1e-12:
-        c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(q)) % 4]
-    else:
-        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    return np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
-
-
-def left_of(d) -> np.ndarray:
-    return np.array([-d[1], d[0]], dtype=float)
-
-
-def winder_geometry(flight: FlightModel, turn: float) -> dict[str, Any]:
-    """Plan geometry of a winder flight turning ``turn`` degrees (+ left).
-
-    Returns ``pivot`` (2,), ``region`` (m, 2) the outline it covers (CCW),
-    ``wedges`` list of k (p, 2) tread outlines (CCW) bottom to top,
-    ``exit`` (2,) centre of the exit edge and ``direction_out`` (2,).
-    """
-    d = np.asarray(flight.direction, float)
-    d = d / np.linalg.norm(d)
-    s = 1.0 if turn > 0 else -1.0
-    side = s * left_of(d)
-    w = flight.width
-    p0 = np.asarray(flight.start[:2], float)
-    pivot = p0 + side * w / 2
-    if abs(turn) == 90:
-        region = [pivot, pivot - side * w, pivot - side * w + d * w, pivot + d * w]
-        exit_ = pivot + d * w / 2
-    elif abs(turn) == 180:
-        region = [pivot - side * w, pivot - side * w + d * w, pivot + side * w + d * w, pivot + side * w]
-        exit_ = pivot + side * w / 2
-        region = [pivot] + region
-    else:
-        raise ParameterError(f"The 'turn' parameter of winder_geometry must be ±90 or ±180. Got {turn!r} instead.")
-    region = np.array(region)
-    k = flight.treads
-    a0 = math.atan2(-side[1], -side[0])
-    angles = [a0 + s * math.radians(abs(turn)) * j / k for j in range(k + 1)]
-
-    def hit(a: float) -> np.ndarray:
-        # ray from the pivot to the region boundary (the pivot lies on it)
-        u = np.array([math.cos(a), math.sin(a)])
-        best = None
-        m = len(region)
-        for i in range(m):
-            p, q = region[i], region[(i + 1) % m]
-            e = q - p
-            den = u[0] * (-e[1]) - u[1] * (-e[0])
-            if abs(den) < 1e-12:
-                continue
-            r = p - pivot
-            t = (r[0] * (-e[1]) - r[1] * (-e[0])) / den
-            v = (u[0] * r[1] - u[1] * r[0]) / den
-            if t > 1e-9 and -1e-9 <= v <= 1 + 1e-9 and (best is None or t < best):
-                best = t
-        return pivot + u * best
-
-    # region corners by angle around the pivot, measured from a0 in the turning sense
-    corners = []
-    for c in region:
-        r = c - pivot
-        if np.linalg.norm(r) < 1e-9:
-            continue
-        ang = (s * (math.atan2(r[1], r[0]) - a0)) % (2 * math.pi)
-        if ang > 2 * math.pi - 1e-9:
-            ang = 0.0
-        corners.append((ang, c))
-    wedges = []
-    for j in range(k):
-        lo, hi = abs(angles[j] - a0), abs(angles[j + 1] - a0)
-        pts = [pivot, hit(angles[j])]
-        pts += [c for ang, c in sorted(corners, key=lambda x: x[0]) if lo + 1e-9 < ang < hi - 1e-9]
-        pts.append(hit(angles[j + 1]))
-        poly = np.array(pts)
-        if s < 0:  # keep counter-clockwise
-            poly = poly[::-1]
-        wedges.append(poly)
-    return {
-        "pivot": pivot,
-        "region": region if s > 0 else region[::-1],
-        "wedges": wedges,
-        "exit": exit_,
-        "direction_out": rot(d, turn),
-        "angles": angles,
-    }
-
-
-def flight_end(flight: FlightModel, turn: float = 0.0) -> tuple[float, float, float]:
-    """Plan centre and elevation where the walking line leaves the flight.
-
-    Straight flights: :attr:`FlightModel.end`. Winder flights: the centre of the
-    exit edge at the last wedge's elevation.
-    """
-    if not flight.winder:
-        return flight.end
-    g = winder_geometry(flight, turn)
-    z = flight.start[2] + flight.risers * flight.riser_height
-    return (float(g["exit"][0]), float(g["exit"][1]), float(z))
-
-
-def _rect(p0, d, side_lo: float, side_hi: float, depth: float, left) -> list[tuple[float, float]]:
-    """Rectangle from the line through ``p0`` across ``d``: lateral [side_lo, side_hi] along ``left``, ``depth`` along d; CCW."""
-    a = p0 + left * side_lo
-    b = p0 + left * side_hi
-    # (d, left) is a right-handed plan frame: (0, lo) -> (depth, lo) -> (depth, hi) -> (0, hi) is CCW
-    pts = [a, a + d * depth, b + d * depth, b]
-    return [(float(x), float(y)) for x, y in pts]
 
 
 def build_model(
@@ -517,82 +401,13 @@ def build_model(
     if not nd > 0:
         raise ParameterError(f"The 'direction' parameter of build_model must be a non-zero plan vector. Got {direction!r} instead.")
     d = d / nd
-    w, g = v["width"], v["going"]
-    # risers of every flight (winder: steps - 1)
-    counts = []
-    k = 0
-    for p in tpl.layout:
-        if p.kind == "flight":
-            k += 1
-            counts.append(int(round(v[f"risers_{k}"])))
-        elif p.kind == "winder":
-            k += 1
-            counts.append(int(round(v[f"winder_steps_{k}"])) - 1)
+    counts = riser_counts(tpl.layout, v)
     total = sum(counts)
     z0 = float(origin[2])
     h = v["riser_height"] if top_elevation is None else (float(top_elevation) - z0) / total
     if not h > 0:
         raise ParameterError(f"The 'riser_height' parameter of build_model must be positive. Got {h!r} instead.")
-    pos = np.array([float(origin[0]), float(origin[1])])
-    z = z0
-    flights: list[FlightModel] = []
-    landings: list[LandingModel] = []
-    k = j = 0
-    for _i, p in enumerate(tpl.layout):
-        if p.kind == "flight":
-            n = counts[k]
-            k += 1
-            f = FlightModel(
-                risers=n, treads=n - 1, riser_height=h, going=g, width=w,
-                start=(float(pos[0]), float(pos[1]), z), direction=(float(d[0]), float(d[1])),
-                nosing=v["nosing"], waist=v["waist"],
-            )
-            flights.append(f)
-            pos = pos + d * (n - 1) * g
-            z = z + n * h
-        elif p.kind == "winder":
-            steps = counts[k] + 1
-            k += 1
-            radius = w / 2
-            going_w = radius * math.radians(abs(p.turn)) / steps
-            f = FlightModel(
-                risers=steps - 1, treads=steps, riser_height=h, going=going_w, width=w,
-                start=(float(pos[0]), float(pos[1]), z), direction=(float(d[0]), float(d[1])),
-                winder=True, nosing=0.0, waist=v["waist"],
-            )
-            flights.append(f)
-            geo = winder_geometry(f, p.turn)
-            pos = geo["exit"]
-            d = geo["direction_out"]
-            z = z + (steps - 1) * h
-        else:
-            j += 1
-            left = left_of(d)
-            below, above = len(flights) - 1, len(flights)
-            if p.turn == 0:
-                L = v[f"landing_length_{j}"]
-                outline = _rect(pos, d, -w / 2, w / 2, L, left)
-                new_pos, new_d = pos + d * L, d
-            elif abs(p.turn) == 90:
-                # at least as deep as the flight above is wide; the flight above leaves
-                # from the landing's far end (its last ``width``)
-                L = max(v.get(f"landing_length_{j}", w), w)
-                outline = _rect(pos, d, -w / 2, w / 2, L, left)
-                new_d = rot(d, p.turn)
-                new_pos = pos + d * (L - w / 2) + new_d * w / 2
-            else:
-                s = 1.0 if p.turn > 0 else -1.0
-                L, gap = v[f"landing_length_{j}"], v[f"well_{j}"]
-                lo, hi = (-w / 2, 1.5 * w + gap) if s > 0 else (-1.5 * w - gap, w / 2)
-                outline = _rect(pos, d, lo, hi, L, left)
-                new_pos, new_d = pos + s * left * (w + gap), -d
-            landings.append(
-                LandingModel(
-                    elevation=z, outline=tuple(outline), thickness=v["landing_thickness"],
-                    flight_below=below, flight_above=above,
-                )
-            )
-            pos, d = new_pos, new_d
+    flights, landings = walk_up(tpl.layout, v, counts, origin=(origin[0], origin[1], z0), direction=d, riser_height=h)
     return StairModel(
         template=tpl.name,
         stair_type=tpl.stair_type,
@@ -605,3 +420,8 @@ def build_model(
         measured=measured,
         name=name,
     )
+
+
+__all__ = ["DEFAULT_TOLERANCES", "IFC_STAIR_TYPES", "TEMPLATE_DIR", "Part", "StairTemplate", "TemplateParameter",
+           "build_model", "flight_end", "left_of", "load_template", "load_templates", "required_parameters", "rot",
+           "winder_geometry"]
