@@ -63,6 +63,7 @@ import os
 import uuid
 from collections import Counter
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import ifcopenshell
@@ -398,8 +399,39 @@ def build_ifc(
     constraint_codes : the stair codes written as CODECOMPLIANCE constraints; None: the
         codes ``checks`` were checked against (the model's own code aside).
     """
-    func = "build_ifc"
     models = list(models)
+    _check_build_arguments(models, schema=schema, checks=checks, deviations=deviations,
+                           far_from_origin=far_from_origin, railing_diameter=railing_diameter, material=material,
+                           constraint_codes=constraint_codes)
+    b = _Builder(schema, guid_seed)
+    f = b.file
+    off = np.asarray(offset, float).reshape(3) if offset is not None else _choose_offset(models, far_from_origin)
+    project, ctx = _project(b, project_name)
+    if np.any(off != 0):
+        _georeference(f, off, crs_name)
+    levels = _storeys(models)
+    storeys = _spatial_structure(b, project, off, levels, site_name=site_name, building_name=building_name,
+                                 storey_names=storey_names)
+    par = Parametric(b, material)
+    for mi, m in enumerate(models):
+        bottom = min(range(len(levels)), key=lambda i: abs(levels[i] - m.storey_elevations[0]))
+        rows = None if checks is None else checks[mi]
+        _stair(b=b, m=m, mi=mi, storey=storeys[bottom], off=off, body_ctx=ctx.body, axis_ctx=ctx.axis,
+            rail_d=railing_diameter, checks=rows, par=par,
+            codes=requested_codes(rows, constraint_codes) if constraints else None)
+    if par.types:
+        ifcopenshell.api.project.assign_declaration(f, definitions=list(par.types.values()), relating_context=project)
+    if deviations is not None:
+        _deviation_psets(b, deviations)
+
+    b.finish_guids()
+    _header(f, timestamp=timestamp, author=author, organization=organization)
+    return f
+
+
+def _check_build_arguments(models: list, *, schema, checks, deviations, far_from_origin, railing_diameter, material,
+                           constraint_codes) -> None:
+    func = "build_ifc"
     check_param(len(models) > 0, "models", func, "a non-empty sequence of StairModel", models)
     for m in models:
         check_param(isinstance(m, StairModel), "models", func, "a sequence of StairModel", type(m).__name__)
@@ -417,10 +449,18 @@ def build_ifc(
         check_param(not isinstance(constraint_codes, str), "constraint_codes", func, "a sequence of code names",
                     constraint_codes)
 
-    b = _Builder(schema, guid_seed)
-    f = b.file
-    off = np.asarray(offset, float).reshape(3) if offset is not None else _choose_offset(models, far_from_origin)
 
+@dataclass(frozen=True)
+class _Contexts:
+    """The representation contexts every shape goes in: the Body (solids) and the Axis (walking lines)."""
+
+    body: Any
+    axis: Any
+
+
+def _project(b: _Builder, project_name: str) -> tuple[Any, _Contexts]:
+    """The IfcProject with SI units in metres and the Body and Axis contexts."""
+    f = b.file
     project = b.root("IfcProject", "project", name=project_name)
     length = ifcopenshell.api.unit.add_si_unit(f, unit_type="LENGTHUNIT")  # no prefix: metre
     area = ifcopenshell.api.unit.add_si_unit(f, unit_type="AREAUNIT")
@@ -436,16 +476,25 @@ def build_ifc(
     axis_ctx = ifcopenshell.api.context.add_context(
         f, context_type="Model", context_identifier="Axis", target_view="GRAPH_VIEW", parent=model_ctx
     )
-    if np.any(off != 0):
-        ifcopenshell.api.georeference.add_georeferencing(f, name=crs_name)
-        ifcopenshell.api.georeference.edit_georeferencing(
-            f,
-            coordinate_operation={
-                "Eastings": _f(off[0]), "Northings": _f(off[1]), "OrthogonalHeight": _f(off[2]),
-                "XAxisAbscissa": 1.0, "XAxisOrdinate": 0.0, "Scale": 1.0,
-            },
-        )
+    return project, _Contexts(body=body_ctx, axis=axis_ctx)
 
+
+def _georeference(f: ifcopenshell.file, off: np.ndarray, crs_name: str) -> None:
+    """An IfcMapConversion carrying the local origin's world coordinates."""
+    ifcopenshell.api.georeference.add_georeferencing(f, name=crs_name)
+    ifcopenshell.api.georeference.edit_georeferencing(
+        f,
+        coordinate_operation={
+            "Eastings": _f(off[0]), "Northings": _f(off[1]), "OrthogonalHeight": _f(off[2]),
+            "XAxisAbscissa": 1.0, "XAxisOrdinate": 0.0, "Scale": 1.0,
+        },
+    )
+
+
+def _spatial_structure(b: _Builder, project, off: np.ndarray, levels: list[float], *, site_name: str,
+                       building_name: str, storey_names: Sequence[str] | None) -> list:
+    """Site, building and one storey per level (bottom to top) under the project."""
+    f = b.file
     site = b.root("IfcSite", "site", name=site_name)
     building = b.root("IfcBuilding", "building", name=building_name)
     ifcopenshell.api.aggregate.assign_object(f, products=[site], relating_object=project)
@@ -453,9 +502,8 @@ def build_ifc(
     b.place(site, np.eye(4))
     b.place(building, np.eye(4))
     building.ElevationOfRefHeight = _f(off[2])
-    levels = _storeys(models)
     if storey_names is not None:
-        check_param(len(storey_names) == len(levels), "storey_names", func, f"{len(levels)} names", storey_names)
+        check_param(len(storey_names) == len(levels), "storey_names", "build_ifc", f"{len(levels)} names", storey_names)
     storeys = []
     for i, e in enumerate(levels):
         name = storey_names[i] if storey_names is not None else f"Level {e:+.3f}"
@@ -465,20 +513,10 @@ def build_ifc(
     ifcopenshell.api.aggregate.assign_object(f, products=storeys, relating_object=building)
     for st, e in zip(storeys, levels):
         b.place(st, _matrix((0.0, 0.0, e - off[2])))
+    return storeys
 
-    par = Parametric(b, material)
-    for mi, m in enumerate(models):
-        bottom = min(range(len(levels)), key=lambda i: abs(levels[i] - m.storey_elevations[0]))
-        rows = None if checks is None else checks[mi]
-        _stair(b=b, m=m, mi=mi, storey=storeys[bottom], off=off, body_ctx=body_ctx, axis_ctx=axis_ctx,
-            rail_d=railing_diameter, checks=rows, par=par,
-            codes=requested_codes(rows, constraint_codes) if constraints else None)
-    if par.types:
-        ifcopenshell.api.project.assign_declaration(f, definitions=list(par.types.values()), relating_context=project)
-    if deviations is not None:
-        _deviation_psets(b, deviations)
 
-    b.finish_guids()
+def _header(f: ifcopenshell.file, *, timestamp: str, author: str, organization: str) -> None:
     hdr = f.header
     hdr.file_name.time_stamp = timestamp
     hdr.file_name.author = (author,)
@@ -487,13 +525,45 @@ def build_ifc(
     hdr.file_name.originating_system = f"scan2ifc {__version__}"
     hdr.file_name.authorization = ""
     hdr.file_description.description = ("ViewDefinition [DesignTransferView]",)
-    return f
+
+
+@dataclass(frozen=True)
+class _StairParts:
+    """A stair's entities: the stair, its flights and landings, and its handrails as (flight index, railing)."""
+
+    stair: Any
+    flights: list
+    landings: list
+    railings: list
 
 
 def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx, rail_d, checks, par, codes):
     f = b.file
     tpl = template_of(m)
     sp = f"stair/{mi}"
+    parts = _stair_parts(b, m, sp, storey, off)
+    stair, flights, landings, railings = parts.stair, parts.flights, parts.landings, parts.railings
+    volumes = [_flight(b, m, k, fl, ent, off, body_ctx, axis_ctx) for k, (fl, ent) in enumerate(zip(m.flights, flights))]
+
+    turns = [p.turn for p in tpl.layout if p.kind == "landing"] if tpl is not None else []
+    for j, (lm, ent) in enumerate(zip(m.landings, landings)):
+        _landing(b, m, lm, ent, off, body_ctx, half=j < len(turns) and abs(turns[j]) == 180)
+    for k, ent in railings:
+        _railing(b, m.flights[k], ent, off, m.handrail_height, rail_d, body_ctx)
+    _connections(f, m, flights, landings)
+    _stair_props(b, m, tpl, stair, volumes)
+    if checks:
+        _code_checks(b, stair, flights, checks)
+    rails = [r for _, r in railings]
+    par.stair(m, tpl, stair, flights, landings, rails, rail_d)
+    if codes is not None:
+        rules = design_rules(f, m, tpl, stair, flights, landings) + code_rules(f, m, codes, checks, stair, flights, rails)
+        write_rules(b, rules, sp)
+
+
+def _stair_parts(b: _Builder, m: StairModel, sp: str, storey, off) -> _StairParts:
+    """The IfcStair in its storey, decomposed into its flights, landings and handrails."""
+    f = b.file
     if m.stair_type in IFC_STAIR_TYPES and m.stair_type != "USERDEFINED":
         stair = b.root("IfcStair", sp, predefined_type=m.stair_type, name=m.name or m.template)
     else:  # a design IFC does not name: USERDEFINED, and the design's name says which
@@ -504,7 +574,6 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
     f0 = m.flights[0]
     b.place(stair, _matrix(np.asarray(f0.start) - off))
 
-    parts = []
     flights = []
     for k, fl in enumerate(m.flights):
         ent = b.root("IfcStairFlight", f"{sp}/flight/{k}", predefined_type="WINDER" if fl.winder else "STRAIGHT",
@@ -524,53 +593,54 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
                                            name=f"Handrail {k + 1}")))
     parts = flights + landings + [r for _, r in railings]
     ifcopenshell.api.aggregate.assign_object(f, products=parts, relating_object=stair)
+    return _StairParts(stair=stair, flights=flights, landings=landings, railings=railings)
 
-    volumes = []
-    for k, (fl, ent) in enumerate(zip(m.flights, flights)):
-        d = _unit(fl.direction)
-        b.place(ent, _matrix(np.asarray(fl.start) - off, d))
-        vol = _flight_geometry(b, m, k, fl, ent, body_ctx, axis_ctx)
-        volumes.append(vol)
-        length = fl.treads * fl.going
-        b.qto(ent, "Qto_StairFlightBaseQuantities", {"Length": length, "GrossVolume": vol, "NetVolume": vol})
-        b.typed_qto(ent, "Scan2Ifc_StairFlightQuantities",
-                    lengths=[("Width", fl.width), ("Run", length), ("Rise", fl.risers * fl.riser_height)])
-        b.pset(ent, "Pset_StairFlightCommon", {
-            "Status": ["EXISTING"], "NumberOfRiser": int(fl.risers), "NumberOfTreads": int(fl.treads),
-            "RiserHeight": _f(fl.riser_height), "TreadLength": _f(fl.going),
-            "NosingLength": _f(fl.nosing), "WaistThickness": _f(fl.waist),
-            "WalkingLineOffset": _f(fl.width / 2),
-        })
-        derived: dict[str, Any] = {}
-        if fl.treads > 0 and fl.going > 0:
-            # derived values some rules bound (their formulas: parametric.FORMULA_STEP_RULE, FORMULA_PITCH)
-            derived["StepRule"] = f.createIfcLengthMeasure(_f(2 * fl.riser_height + fl.going))
-            derived["Pitch"] = f.createIfcPlaneAngleMeasure(_f(math.atan(fl.riser_height / fl.going)))
-        if m.measured is not None and len(m.measured.flights) == len(m.flights):
-            derived["OpenRisers"] = bool(m.measured.flights[k].open_risers)
-        b.pset(ent, "Scan2Ifc_StairFlight", {
-            "Width": _f(fl.width), "Going": _f(fl.going), "Winder": bool(fl.winder), "Index": k + 1, **derived,
-        })
-        if m.measured is not None and len(m.measured.flights) == len(m.flights):
-            mf = m.measured.flights[k]
-            props = {"MeasuredRisers": int(mf.risers), "MeasuredTreads": int(mf.treads)}
-            for nm, meas in (("RiserHeight", mf.riser_height), ("Going", mf.going), ("Width", mf.width)):
-                props.update(_measured_props(nm, meas))
-            b.pset(ent, "Scan2Ifc_MeasurementQuality", props)
 
-    turns = [p.turn for p in tpl.layout if p.kind == "landing"] if tpl is not None else []
-    for j, (lm, ent) in enumerate(zip(m.landings, landings)):
-        _landing(b, m, lm, ent, off, body_ctx, half=j < len(turns) and abs(turns[j]) == 180)
+def _flight(b: _Builder, m: StairModel, k: int, fl: FlightModel, ent, off, body_ctx, axis_ctx) -> float:
+    """Flight ``k``'s placement, geometry, quantities and properties; returns its body volume (m3)."""
+    f = b.file
+    d = _unit(fl.direction)
+    b.place(ent, _matrix(np.asarray(fl.start) - off, d))
+    vol = _flight_geometry(b, m, k, fl, ent, body_ctx, axis_ctx)
+    length = fl.treads * fl.going
+    b.qto(ent, "Qto_StairFlightBaseQuantities", {"Length": length, "GrossVolume": vol, "NetVolume": vol})
+    b.typed_qto(ent, "Scan2Ifc_StairFlightQuantities",
+                lengths=[("Width", fl.width), ("Run", length), ("Rise", fl.risers * fl.riser_height)])
+    b.pset(ent, "Pset_StairFlightCommon", {
+        "Status": ["EXISTING"], "NumberOfRiser": int(fl.risers), "NumberOfTreads": int(fl.treads),
+        "RiserHeight": _f(fl.riser_height), "TreadLength": _f(fl.going),
+        "NosingLength": _f(fl.nosing), "WaistThickness": _f(fl.waist),
+        "WalkingLineOffset": _f(fl.width / 2),
+    })
+    derived: dict[str, Any] = {}
+    if fl.treads > 0 and fl.going > 0:
+        # derived values some rules bound (their formulas: parametric.FORMULA_STEP_RULE, FORMULA_PITCH)
+        derived["StepRule"] = f.createIfcLengthMeasure(_f(2 * fl.riser_height + fl.going))
+        derived["Pitch"] = f.createIfcPlaneAngleMeasure(_f(math.atan(fl.riser_height / fl.going)))
+    if m.measured is not None and len(m.measured.flights) == len(m.flights):
+        derived["OpenRisers"] = bool(m.measured.flights[k].open_risers)
+    b.pset(ent, "Scan2Ifc_StairFlight", {
+        "Width": _f(fl.width), "Going": _f(fl.going), "Winder": bool(fl.winder), "Index": k + 1, **derived,
+    })
+    if m.measured is not None and len(m.measured.flights) == len(m.flights):
+        mf = m.measured.flights[k]
+        props = {"MeasuredRisers": int(mf.risers), "MeasuredTreads": int(mf.treads)}
+        for nm, meas in (("RiserHeight", mf.riser_height), ("Going", mf.going), ("Width", mf.width)):
+            props.update(_measured_props(nm, meas))
+        b.pset(ent, "Scan2Ifc_MeasurementQuality", props)
+    return vol
 
-    for k, ent in railings:
-        fl = m.flights[k]
-        b.place(ent, _matrix(np.asarray(fl.start) - off, _unit(fl.direction)))
-        rl = _railing_geometry(b, fl, ent, m.handrail_height, rail_d, body_ctx)
-        b.pset(ent, "Pset_RailingCommon", {"Status": ["EXISTING"], "Height": _f(m.handrail_height),
-                                           "Diameter": _f(rail_d)})
-        b.qto(ent, "Qto_RailingBaseQuantities", {"Length": rl})
 
-    # connections: a flight to the landings it meets, and consecutive flights joined without a landing
+def _railing(b: _Builder, fl: FlightModel, ent, off, height: float, rail_d: float, body_ctx) -> None:
+    b.place(ent, _matrix(np.asarray(fl.start) - off, _unit(fl.direction)))
+    rl = _railing_geometry(b, fl, ent, height, rail_d, body_ctx)
+    b.pset(ent, "Pset_RailingCommon", {"Status": ["EXISTING"], "Height": _f(height),
+                                       "Diameter": _f(rail_d)})
+    b.qto(ent, "Qto_RailingBaseQuantities", {"Length": rl})
+
+
+def _connections(f: ifcopenshell.file, m: StairModel, flights: list, landings: list) -> None:
+    """A flight to the landings it meets, and consecutive flights joined without a landing."""
     for lm, ent in zip(m.landings, landings):
         if lm.flight_below is not None and 0 <= lm.flight_below < len(flights):
             ifcopenshell.api.geometry.connect_element(f, relating_element=flights[lm.flight_below],
@@ -584,6 +654,10 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
             ifcopenshell.api.geometry.connect_element(f, relating_element=flights[k],
                                                       related_element=flights[k + 1], description="FlightAbove")
 
+
+def _stair_props(b: _Builder, m: StairModel, tpl, stair, volumes: list[float]) -> None:
+    """The stair's common, quantity, design, measurement and fit property sets."""
+    f = b.file
     straight = [fl for fl in m.flights if not fl.winder] or list(m.flights)
     total_r = sum(fl.risers for fl in m.flights)
     total_t = sum(fl.treads for fl in m.flights)
@@ -623,13 +697,6 @@ def _stair(b: _Builder, m: StairModel, mi: int, storey, off, body_ctx, axis_ctx,
     if m.residuals:
         b.pset(stair, "Scan2Ifc_FitResiduals",
                {_prop_name(k): _check_value(v) for k, v in sorted(m.residuals.items())})
-    if checks:
-        _code_checks(b, stair, flights, checks)
-    rails = [r for _, r in railings]
-    par.stair(m, tpl, stair, flights, landings, rails, rail_d)
-    if codes is not None:
-        rules = design_rules(f, m, tpl, stair, flights, landings) + code_rules(f, m, codes, checks, stair, flights, rails)
-        write_rules(b, rules, sp)
 
 
 def _deviation_psets(b: _Builder, deviations) -> None:
