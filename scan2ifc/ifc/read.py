@@ -627,24 +627,12 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
     records = []
     for top in stairs + lone:
         parts = _parts(top) if top.is_a("IfcStair") else []
-        flight_els = [p for p in parts if p.is_a("IfcStairFlight")] if top.is_a("IfcStair") else [top]
-        body = ([top] if top.Representation is not None else []) if top.is_a("IfcStair") else []
-        body += [p for p in parts if (p.is_a("IfcStairFlight") or p.is_a("IfcSlab")) and p.Representation is not None]
-        if not top.is_a("IfcStair") and top.Representation is not None:
-            body = [top]
+        flight_els, body = _flight_elements_and_body(top, parts)
         gflights: list[_GeomFlight] = []
         glandings: list[_Face] = []
         box = None
         if geometry and body:
-            faces = []
-            for k, el in enumerate(body):
-                tris = _tessellate(f, el, settings)
-                if tris is not None:
-                    faces.extend(_upward_faces(tris, k, slab=el.is_a("IfcSlab")))
-                    pts = tris.reshape(-1, 3)
-                    lo, hi = pts.min(0), pts.max(0)
-                    box = (lo, hi) if box is None else (np.minimum(box[0], lo), np.maximum(box[1], hi))
-            gflights, glandings = _geometry_flights(faces, storeys)
+            gflights, glandings, box = _measure_body(f, body, settings, storeys)
         own = [p for p in parts if p.is_a("IfcRailing")]
         rails = _railings(f, own, settings, scale, box, rail_cache, geometry and railings, own=True)
         if not rails and geometry and railings and box is not None:
@@ -652,9 +640,7 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
             rails = _railings(f, loose, settings, scale, box, rail_cache, geometry, own=False)
         overhead = None
         if undersides is not None and box is not None:
-            mine = {top.id()} | {p.id() for p in parts}
-            near = [t for i, t in undersides.items() if i not in mine and len(t)]
-            overhead = np.concatenate(near) if near else np.zeros((0, 3, 3))
+            overhead = _overhead(undersides, top, parts)
         records.append(_record(path, schema, scale, top, flight_els, body, gflights, glandings, rails, overhead))
     conv = _map_conversion(f, scale) if world else None
     if conv is not None:
@@ -662,6 +648,38 @@ def read_ifc_stairs(path: str | os.PathLike, *, geometry: bool = True, railings:
 
         records = [replace(r, parameters=_to_world(r.parameters, *conv)) for r in records]
     return records
+
+
+def _flight_elements_and_body(top, parts: list) -> tuple[list, list]:
+    """The flight elements of a stair (or the lone flight itself) and the elements whose bodies are measured."""
+    flight_els = [p for p in parts if p.is_a("IfcStairFlight")] if top.is_a("IfcStair") else [top]
+    body = ([top] if top.Representation is not None else []) if top.is_a("IfcStair") else []
+    body += [p for p in parts if (p.is_a("IfcStairFlight") or p.is_a("IfcSlab")) and p.Representation is not None]
+    if not top.is_a("IfcStair") and top.Representation is not None:
+        body = [top]
+    return flight_els, body
+
+
+def _measure_body(f, body: list, settings, storeys: list[float]) -> tuple[list[_GeomFlight], list[_Face], tuple | None]:
+    """Flights and landings measured from the upward faces of ``body``, and the bodies' bounding box."""
+    faces = []
+    box = None
+    for k, el in enumerate(body):
+        tris = _tessellate(f, el, settings)
+        if tris is not None:
+            faces.extend(_upward_faces(tris, k, slab=el.is_a("IfcSlab")))
+            pts = tris.reshape(-1, 3)
+            lo, hi = pts.min(0), pts.max(0)
+            box = (lo, hi) if box is None else (np.minimum(box[0], lo), np.maximum(box[1], hi))
+    gflights, glandings = _geometry_flights(faces, storeys)
+    return gflights, glandings, box
+
+
+def _overhead(undersides: dict[int, np.ndarray], top, parts: list) -> np.ndarray:
+    """The undersides of every obstacle that is not the stair itself or one of its parts."""
+    mine = {top.id()} | {p.id() for p in parts}
+    near = [t for i, t in undersides.items() if i not in mine and len(t)]
+    return np.concatenate(near) if near else np.zeros((0, 3, 3))
 
 
 def _map_conversion(f, scale: float):
@@ -868,29 +886,10 @@ def _rail_height(tris: np.ndarray, fl: Flight, *, bin_size: float = 0.1) -> tupl
     return float(np.median(tops)), len(tops)
 
 
-def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), overhead=None) -> StairRecord:  # noqa: C901  (a long function from before the limit; see tests/test_code_shape.py)
+def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rails=(), overhead=None) -> StairRecord:
     stair_el = top if top.is_a("IfcStair") else None
     notes = []
-    # pair geometric flights with flight elements: by the element the treads came from
-    pairs: list[tuple[object, _GeomFlight | None]] = []
-    used = set()
-    for gf in gflights:
-        el = body[gf.element] if 0 <= gf.element < len(body) else None
-        if el is not None and el.is_a("IfcStairFlight") and el.id() not in used:
-            used.add(el.id())
-            pairs.append((el, gf))
-        else:
-            pairs.append((None, gf))
-    for el in flight_els:  # flights whose body gave no treads: stated values only
-        if el.id() not in used:
-            pairs.append((el, None))
-    if not gflights and not flight_els and stair_el is not None:
-        pairs.append((None, None))
-    # order bottom to top
-    def z_of(p):
-        return p[1].treads[0].z if p[1] is not None else 0.0
-
-    pairs.sort(key=z_of)
+    pairs = _pair_flights(gflights, flight_els, body, stair_el)
     single = len(pairs) == 1
     flights, frecs, agreements = [], [], []
     headroom = None
@@ -900,91 +899,21 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
             v, _ = _first(_psets(el), ["Pset_StairFlightCommon"], ("Headroom",))
             if v is not None:
                 headroom = Measured(float(v) * scale)
-        measured = {}
-        if gf is not None:
-            measured = {"risers": float(gf.risers), "treads": float(len(gf.treads)),
-                        "riser_height": gf.riser_height.value, "going": gf.going.value, "width": gf.width.value}
-        chosen, sources = {}, {}
-        for q in ("risers", "treads", "riser_height", "going", "width"):
-            cands = sorted(stated[q], key=lambda c: 0 if c[0] == "pset" else 1)
-            if q in measured:
-                for _kind, label, value, feet in cands:
-                    agreements.append(Agreement(i, q, label, value, measured[q], feet))
-                ok = [c for c in cands if _agrees(q, c[2], measured[q])]
-                if ok:
-                    chosen[q], sources[q] = ok[0][2], ok[0][0]
-                else:
-                    chosen[q], sources[q] = measured[q], "geometry"
-                    if cands:
-                        notes.append(f"flight {i + 1}: {q} stated {cands[0][2]:.4g} ({cands[0][1]}) disagrees with "
-                                     f"the geometry {measured[q]:.4g}; the geometry is used")
-            elif cands:
-                chosen[q], sources[q] = cands[0][2], cands[0][0]
-                if len({round(c[2], 6) for c in cands}) > 1:
-                    notes.append(f"flight {i + 1}: {q} is stated differently by {', '.join(c[1] for c in cands)}; "
-                                 f"{cands[0][1]} is used")
-        risers = int(round(chosen.get("risers", 0)))
-        treads = int(round(chosen.get("treads", max(risers - 1, 0))))
-        if "treads" not in chosen:
-            sources["treads"] = sources.get("risers", "")
-        rh = float(chosen.get("riser_height", 0.0))
-        going = float(chosen.get("going", 0.0))
-        width = float(chosen.get("width", 0.0))
-
-        def meas(q, value):
-            if sources.get(q) == "geometry" and gf is not None:
-                return getattr(gf, q)
-            return Measured(value)
-
-        if gf is not None:
-            riser_heights, goings = gf.riser_heights, gf.goings
-            start, end, direction, winder = gf.start, gf.end, gf.direction, gf.winder
-            if len(riser_heights) != risers:  # the file's count wins; the steps then are the stated ones
-                riser_heights = (rh,) * risers
-            if len(goings) != treads:
-                goings = (going,) * treads
-        else:
-            riser_heights, goings = (rh,) * risers, (going,) * treads
-            start, end, direction, winder = (0.0, 0.0, 0.0), (treads * going, 0.0, risers * rh), (1.0, 0.0), False
-        flights.append(Flight(risers=risers, treads=treads, riser_heights=tuple(riser_heights), goings=tuple(goings),
-            riser_height=meas("riser_height", rh), going=meas("going", going),
-            width=meas("width", width), direction=direction, start=start, end=end, winder=winder))
-        frecs.append(FlightRecord(risers, treads, rh, going, width, sources.get("riser_height", "geometry"),
-                                  sources, (el or top).GlobalId))
+        choice = _choose_values(i, stated, gf)
+        agreements += choice.agreements
+        notes += choice.notes
+        flight, frec = _flight_of(el, gf, choice, top)
+        flights.append(flight)
+        frecs.append(frec)
     landings = []
     for face in glandings:
         z = face.z
         below = next((k for k, fl in enumerate(flights) if abs(fl.end[2] - z) <= 0.02), None)
         above = next((k for k, fl in enumerate(flights) if abs(fl.start[2] - z) <= 0.02), None)
         landings.append(Landing(Measured(z), _hull(face.tris[:, :, :2].reshape(-1, 2)), below, above))
-    handrail = None
-    for rail, stated, tris, own in rails:
-        geo = None
-        if tris is not None:
-            fits = [(k, _rail_height(tris, fl)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
-            fits = [(k, m) for k, m in fits if m is not None and 0.3 <= m[0] <= 2.0]
-            if fits:
-                k, (geo, bins) = max(fits, key=lambda km: km[1][1])
-                geo = Measured(geo, 0.0, support=bins)
-        if not own and geo is None:
-            continue  # a railing near the stair that does not run along a flight (a guard at the floor opening)
-        label = f"IfcRailing {rail.Name or rail.GlobalId} Pset_RailingCommon.Height"
-        if stated is not None and geo is not None:
-            agreements.append(Agreement(k, "handrail_height", label, stated, geo.value))
-            value = Measured(stated) if abs(stated - geo.value) <= 0.05 else geo
-        else:
-            value = geo if geo is not None else (Measured(stated) if stated is not None else None)
-        if value is not None and (handrail is None or value.value < handrail.value):
-            handrail = value  # the lowest rail: the one a minimum height binds
+    handrail = _handrail(rails, flights, pairs, agreements)
     if overhead is not None:
-        clear = [(k, _headroom(fl, overhead)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
-        clear = [(k, c) for k, c in clear if c is not None]
-        if clear:
-            k, (value, support) = min(clear, key=lambda kc: kc[1][0])
-            if headroom is not None:
-                agreements.append(Agreement(k, "headroom", "Pset_StairFlightCommon.Headroom", headroom.value, value))
-            if headroom is None or abs(headroom.value - value) > 0.05:
-                headroom = Measured(value, 0.0, support=support)
+        headroom = _measured_headroom(overhead, flights, pairs, headroom, agreements)
     has_geom = any(gf is not None for _, gf in pairs)
     bottom = Measured(flights[0].start[2]) if flights and has_geom else Measured(0.0)
     topz = Measured(flights[-1].end[2]) if flights and has_geom else Measured(0.0)
@@ -1013,3 +942,140 @@ def _record(path, schema, scale, top, flight_els, body, gflights, glandings, rai
         schema=schema,
         notes=tuple(notes),
     )
+
+
+def _pair_flights(gflights, flight_els, body, stair_el) -> list[tuple[object, _GeomFlight | None]]:
+    """Geometric flights with their flight elements (by the element the treads came from), bottom to top."""
+    pairs: list[tuple[object, _GeomFlight | None]] = []
+    used = set()
+    for gf in gflights:
+        el = body[gf.element] if 0 <= gf.element < len(body) else None
+        if el is not None and el.is_a("IfcStairFlight") and el.id() not in used:
+            used.add(el.id())
+            pairs.append((el, gf))
+        else:
+            pairs.append((None, gf))
+    for el in flight_els:  # flights whose body gave no treads: stated values only
+        if el.id() not in used:
+            pairs.append((el, None))
+    if not gflights and not flight_els and stair_el is not None:
+        pairs.append((None, None))
+    # order bottom to top
+    def z_of(p):
+        return p[1].treads[0].z if p[1] is not None else 0.0
+
+    pairs.sort(key=z_of)
+    return pairs
+
+
+@dataclass(frozen=True)
+class _FlightChoice:
+    """A flight's values, each the stated one that agrees with the geometry, else the geometry's.
+
+    sources : per quantity, where its value came from (``"pset"``, a quantity, ``"geometry"``).
+    agreements, notes : each stated value against the measured one, and what disagreed.
+    """
+
+    chosen: dict[str, float]
+    sources: dict[str, str]
+    agreements: tuple[Agreement, ...]
+    notes: tuple[str, ...]
+
+
+def _choose_values(i: int, stated: dict, gf: _GeomFlight | None) -> _FlightChoice:
+    measured = {}
+    if gf is not None:
+        measured = {"risers": float(gf.risers), "treads": float(len(gf.treads)),
+                    "riser_height": gf.riser_height.value, "going": gf.going.value, "width": gf.width.value}
+    chosen, sources, agreements, notes = {}, {}, [], []
+    for q in ("risers", "treads", "riser_height", "going", "width"):
+        cands = sorted(stated[q], key=lambda c: 0 if c[0] == "pset" else 1)
+        if q in measured:
+            for _kind, label, value, feet in cands:
+                agreements.append(Agreement(i, q, label, value, measured[q], feet))
+            ok = [c for c in cands if _agrees(q, c[2], measured[q])]
+            if ok:
+                chosen[q], sources[q] = ok[0][2], ok[0][0]
+            else:
+                chosen[q], sources[q] = measured[q], "geometry"
+                if cands:
+                    notes.append(f"flight {i + 1}: {q} stated {cands[0][2]:.4g} ({cands[0][1]}) disagrees with "
+                                 f"the geometry {measured[q]:.4g}; the geometry is used")
+        elif cands:
+            chosen[q], sources[q] = cands[0][2], cands[0][0]
+            if len({round(c[2], 6) for c in cands}) > 1:
+                notes.append(f"flight {i + 1}: {q} is stated differently by {', '.join(c[1] for c in cands)}; "
+                             f"{cands[0][1]} is used")
+    return _FlightChoice(chosen=chosen, sources=sources, agreements=tuple(agreements), notes=tuple(notes))
+
+
+def _flight_of(el, gf: _GeomFlight | None, choice: _FlightChoice, top) -> tuple[Flight, FlightRecord]:
+    """The measured flight (per-step values from the geometry where their counts agree) and its record."""
+    chosen, sources = choice.chosen, dict(choice.sources)
+    risers = int(round(chosen.get("risers", 0)))
+    treads = int(round(chosen.get("treads", max(risers - 1, 0))))
+    if "treads" not in chosen:
+        sources["treads"] = sources.get("risers", "")
+    rh = float(chosen.get("riser_height", 0.0))
+    going = float(chosen.get("going", 0.0))
+    width = float(chosen.get("width", 0.0))
+
+    def meas(q, value):
+        if sources.get(q) == "geometry" and gf is not None:
+            return getattr(gf, q)
+        return Measured(value)
+
+    if gf is not None:
+        riser_heights, goings = gf.riser_heights, gf.goings
+        start, end, direction, winder = gf.start, gf.end, gf.direction, gf.winder
+        if len(riser_heights) != risers:  # the file's count wins; the steps then are the stated ones
+            riser_heights = (rh,) * risers
+        if len(goings) != treads:
+            goings = (going,) * treads
+    else:
+        riser_heights, goings = (rh,) * risers, (going,) * treads
+        start, end, direction, winder = (0.0, 0.0, 0.0), (treads * going, 0.0, risers * rh), (1.0, 0.0), False
+    flight = Flight(risers=risers, treads=treads, riser_heights=tuple(riser_heights), goings=tuple(goings),
+        riser_height=meas("riser_height", rh), going=meas("going", going),
+        width=meas("width", width), direction=direction, start=start, end=end, winder=winder)
+    frec = FlightRecord(risers, treads, rh, going, width, sources.get("riser_height", "geometry"),
+                        sources, (el or top).GlobalId)
+    return flight, frec
+
+
+def _handrail(rails, flights: list[Flight], pairs, agreements: list) -> Measured | None:
+    """The lowest handrail height (the one a minimum height binds), stated or measured; appends the agreements."""
+    handrail = None
+    for rail, stated, tris, own in rails:
+        geo = None
+        if tris is not None:
+            fits = [(k, _rail_height(tris, fl)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
+            fits = [(k, m) for k, m in fits if m is not None and 0.3 <= m[0] <= 2.0]
+            if fits:
+                k, (geo, bins) = max(fits, key=lambda km: km[1][1])
+                geo = Measured(geo, 0.0, support=bins)
+        if not own and geo is None:
+            continue  # a railing near the stair that does not run along a flight (a guard at the floor opening)
+        label = f"IfcRailing {rail.Name or rail.GlobalId} Pset_RailingCommon.Height"
+        if stated is not None and geo is not None:
+            agreements.append(Agreement(k, "handrail_height", label, stated, geo.value))
+            value = Measured(stated) if abs(stated - geo.value) <= 0.05 else geo
+        else:
+            value = geo if geo is not None else (Measured(stated) if stated is not None else None)
+        if value is not None and (handrail is None or value.value < handrail.value):
+            handrail = value  # the lowest rail: the one a minimum height binds
+    return handrail
+
+
+def _measured_headroom(overhead: np.ndarray, flights: list[Flight], pairs, headroom: Measured | None,
+                       agreements: list) -> Measured | None:
+    """The least clearance over the measured flights where it differs from the stated one; appends the agreement."""
+    clear = [(k, _headroom(fl, overhead)) for k, fl in enumerate(flights) if pairs[k][1] is not None]
+    clear = [(k, c) for k, c in clear if c is not None]
+    if clear:
+        k, (value, support) = min(clear, key=lambda kc: kc[1][0])
+        if headroom is not None:
+            agreements.append(Agreement(k, "headroom", "Pset_StairFlightCommon.Headroom", headroom.value, value))
+        if headroom is None or abs(headroom.value - value) > 0.05:
+            headroom = Measured(value, 0.0, support=support)
+    return headroom
