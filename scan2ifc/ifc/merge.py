@@ -217,6 +217,32 @@ def merge_into(
     conv = _map_conversion(f, scale)
 
     existing = _existing_stairs(f, src)
+    found = _recognise(models, existing, src, same_level=same_level, min_overlap=min_overlap)
+    targets, to_add = found.targets, found.to_add
+    added: list[AddedStair] = []
+    if to_add:
+        added = _add(f, [models[i] for i in to_add], to_add,
+                     None if checks is None else [checks[i] for i in to_add],
+                     conv=conv, scale=scale, seed=guid_seed, storey_tolerance=storey_tolerance, targets=targets)
+    try:
+        with atomic_path(out, suffix=".ifc") as tmp:
+            f.write(str(tmp))
+    except OSError as exc:
+        raise WriteError(f"{output}: cannot write the IFC ({exc})") from None
+    return MergeResult(str(src), str(out), schema, scale, conv is not None, tuple(added), tuple(found.recognised),
+                       tuple(targets))
+
+
+@dataclass(frozen=True)
+class _Recognition:
+    """Which of the scanned stairs the model already has, and which are to be added (their indices)."""
+
+    recognised: list[RecognisedStair]
+    targets: list[StairTarget | None]
+    to_add: list[int]
+
+
+def _recognise(models: list[StairModel], existing, src: Path, *, same_level: float, min_overlap: float) -> _Recognition:
     recognised: list[RecognisedStair] = []
     targets: list[StairTarget | None] = [None] * len(models)
     to_add = []
@@ -228,18 +254,7 @@ def merge_into(
         recognised.append(RecognisedStair(i, rec.global_id, rec.name, rec.ifc_class, _compare(m, rec)))
         targets[i] = StairTarget(rec.global_id, rec.name, tuple(fr.element for fr in rec.flights))
         log.info("%s: stair %d is %s %s '%s' of the model; not added", src, i + 1, rec.ifc_class, rec.global_id, rec.name)
-    added: list[AddedStair] = []
-    if to_add:
-        added = _add(f, [models[i] for i in to_add], to_add,
-                     None if checks is None else [checks[i] for i in to_add],
-                     conv=conv, scale=scale, seed=guid_seed, storey_tolerance=storey_tolerance, targets=targets)
-    try:
-        with atomic_path(out, suffix=".ifc") as tmp:
-            f.write(str(tmp))
-    except OSError as exc:
-        raise WriteError(f"{output}: cannot write the IFC ({exc})") from None
-    return MergeResult(str(src), str(out), schema, scale, conv is not None, tuple(added), tuple(recognised),
-                       tuple(targets))
+    return _Recognition(recognised=recognised, targets=targets, to_add=to_add)
 
 
 # --------------------------------------------------------------------------- recognising
@@ -464,33 +479,13 @@ def _scale_measures(f, factors: Mapping[str, float]) -> None:
 
 
 def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, targets) -> list[AddedStair]:
-    schema = f.schema
     local = [_to_local(m, conv) for m in models]
-    for i, m in zip(indices, local):
-        far = float(np.hypot(*m.flights[0].start[:2]))
-        if far > _FAR:
-            how = ("its IfcMapConversion does not bring the scan near it" if conv is not None else
-                   "it has no IfcMapConversion to map the scan's survey coordinates")
-            log.warning("stair %d lands %.0f m from the model's origin: is the scan in the model's coordinates? "
-                        "(%s)", i + 1, far, how)
-    scratch = build_ifc(local, schema="IFC4X3" if schema == "IFC4X3" else "IFC4", offset=(0.0, 0.0, 0.0),
-                        guid_seed=f"{seed}\x1finto", checks=checks)
-    factors = {unit: 1.0 / (float(ifcopenshell.util.unit.calculate_unit_scale(f, unit)) or 1.0)
-               for unit in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT")}
-    if any(abs(k - 1.0) > 1e-12 for k in factors.values()):
-        _scale_measures(scratch, factors)
-
+    _warn_far_from_origin(indices, local, conv)
+    scratch = _scratch_model(f, local, seed, checks)
     existing_guids = {e.GlobalId for e in f.by_type("IfcRoot")}
     owner = _owner_history(f)
     migrator = ifcopenshell.util.schema.Migrator()
-    # the scratch model's contexts and owner history are the user's: nothing of them is copied
-    scratch_owner = scratch.create_entity("IfcOwnerHistory")
-    for ent in scratch.by_type("IfcRoot"):
-        ent.OwnerHistory = scratch_owner
-    migrator.migrated_ids[scratch_owner.id()] = owner.id()
-    for sub in scratch.by_type("IfcGeometricRepresentationSubContext"):
-        view = "GRAPH_VIEW" if sub.ContextIdentifier == "Axis" else "MODEL_VIEW"
-        migrator.migrated_ids[sub.id()] = _context(f, sub.ContextIdentifier, view).id()
+    _map_owner_and_contexts(f, scratch, owner, migrator)
 
     storeys = _storeys(f, scale)
     buildings = f.by_type("IfcBuilding")
@@ -513,28 +508,10 @@ def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, tar
                 log.info("no storey of the model at %+.3f m (within %.2f m): a new storey is added",
                          bottom, storey_tolerance)
             storey = new_storeys[key]
-        # the stair relative to the model's storey (the scratch model's storey stands at the stair's bottom),
-        # through an anchor of its own that stands for that storey's placement: every stair is anchored
-        # before any is copied, as a relationship shared by several stairs (a type, a material) brings
-        # the others' parts along with the first
-        pl = stair.ObjectPlacement
-        world = _world(pl)
-        if storey.ObjectPlacement is not None:
-            rel = np.linalg.solve(_world(storey.ObjectPlacement), world)
-            anchor = scratch.create_entity("IfcLocalPlacement", RelativePlacement=_axis2(scratch, np.eye(4)))
-            pl.PlacementRelTo = anchor
-            migrator.migrated_ids[anchor.id()] = storey.ObjectPlacement.id()
-        else:
-            rel, pl.PlacementRelTo = world, None
-        pl.RelativePlacement = _axis2(scratch, rel)
+        _anchor_on_storey(scratch, stair, storey, migrator)
         placed.append((i, stair, storey, elevation, new))
     for i, stair, storey, elevation, new in placed:
-        copied = _copy_stair(scratch, stair, f, migrator)
-        clash = [g for g in copied if g in existing_guids]
-        if clash:
-            raise WriteError(f"the model already has an element with GlobalId {clash[0]}; "
-                             "was this scan added to it before?")
-        new_stair = f.by_id(migrator.migrated_ids[stair.id()])
+        new_stair = _copy_new_stair(scratch, stair, f, migrator, existing_guids)
         contained.setdefault(storey.id(), []).append(new_stair)
         flights = sorted((p for p in _parts(stair) if p.is_a("IfcStairFlight")),
                          key=lambda p: ifcopenshell.util.element.get_pset(p, "Scan2Ifc_StairFlight", "Index") or 0)
@@ -547,6 +524,69 @@ def _add(f, models, indices, checks, *, conv, scale, seed, storey_tolerance, tar
         f.create_entity("IfcRelContainedInSpatialStructure", GlobalId=_guid(seed, f"into/{storey.GlobalId}/contains"),
                         OwnerHistory=owner, RelatedElements=elements, RelatingStructure=storey)
     return added
+
+
+def _warn_far_from_origin(indices, local: list[StairModel], conv) -> None:
+    for i, m in zip(indices, local):
+        far = float(np.hypot(*m.flights[0].start[:2]))
+        if far > _FAR:
+            how = ("its IfcMapConversion does not bring the scan near it" if conv is not None else
+                   "it has no IfcMapConversion to map the scan's survey coordinates")
+            log.warning("stair %d lands %.0f m from the model's origin: is the scan in the model's coordinates? "
+                        "(%s)", i + 1, far, how)
+
+
+def _scratch_model(f, local: list[StairModel], seed: str, checks):
+    """The stairs built on their own in the model's schema and units, to be copied into the model."""
+    schema = f.schema
+    scratch = build_ifc(local, schema="IFC4X3" if schema == "IFC4X3" else "IFC4", offset=(0.0, 0.0, 0.0),
+                        guid_seed=f"{seed}\x1finto", checks=checks)
+    factors = {unit: 1.0 / (float(ifcopenshell.util.unit.calculate_unit_scale(f, unit)) or 1.0)
+               for unit in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT")}
+    if any(abs(k - 1.0) > 1e-12 for k in factors.values()):
+        _scale_measures(scratch, factors)
+    return scratch
+
+
+def _map_owner_and_contexts(f, scratch, owner, migrator) -> None:
+    """The scratch model's contexts and owner history are the user's: nothing of them is copied."""
+    scratch_owner = scratch.create_entity("IfcOwnerHistory")
+    for ent in scratch.by_type("IfcRoot"):
+        ent.OwnerHistory = scratch_owner
+    migrator.migrated_ids[scratch_owner.id()] = owner.id()
+    for sub in scratch.by_type("IfcGeometricRepresentationSubContext"):
+        view = "GRAPH_VIEW" if sub.ContextIdentifier == "Axis" else "MODEL_VIEW"
+        migrator.migrated_ids[sub.id()] = _context(f, sub.ContextIdentifier, view).id()
+
+
+def _anchor_on_storey(scratch, stair, storey, migrator) -> None:
+    """Place ``stair`` relative to the model's ``storey``.
+
+    The scratch model's storey stands at the stair's bottom; the stair gets an anchor
+    of its own that stands for the model storey's placement. Every stair is anchored
+    before any is copied, as a relationship shared by several stairs (a type, a
+    material) brings the others' parts along with the first.
+    """
+    pl = stair.ObjectPlacement
+    world = _world(pl)
+    if storey.ObjectPlacement is not None:
+        rel = np.linalg.solve(_world(storey.ObjectPlacement), world)
+        anchor = scratch.create_entity("IfcLocalPlacement", RelativePlacement=_axis2(scratch, np.eye(4)))
+        pl.PlacementRelTo = anchor
+        migrator.migrated_ids[anchor.id()] = storey.ObjectPlacement.id()
+    else:
+        rel, pl.PlacementRelTo = world, None
+    pl.RelativePlacement = _axis2(scratch, rel)
+
+
+def _copy_new_stair(scratch, stair, f, migrator, existing_guids: set):
+    """The stair copied into the model; a GlobalId the model already has means this scan was added before."""
+    copied = _copy_stair(scratch, stair, f, migrator)
+    clash = [g for g in copied if g in existing_guids]
+    if clash:
+        raise WriteError(f"the model already has an element with GlobalId {clash[0]}; "
+                         "was this scan added to it before?")
+    return f.by_id(migrator.migrated_ids[stair.id()])
 
 
 def _new_storey(f, building, elevation: float, scale: float, seed: str, owner):
