@@ -309,6 +309,32 @@ def run_pipeline(
     NoStairFound
         when no staircase is found; nothing is written then.
     """
+    cfg = _run_config(config, output=output, into=into, bcf=bcf, units=units, seed=seed, model=model)
+    timings: dict[str, float] = {}
+    scanned = _scan(scan, cfg, read_options, timings)
+    cloud, labels, source = scanned.cloud, scanned.labels, scanned.source
+    stairs = _stairs_of(scanned, cfg, timings)
+    found = _design_and_check(stairs, cloud=cloud, labels=labels, source=source, template=template, cfg=cfg,
+                              codes=codes, timings=timings)
+    outputs: dict[str, str] = {}
+    from .progress import timed
+
+    with timed("write", timings):
+        merged = _write_outputs(found, cfg, outputs, scan_seed=scan_fingerprint(cloud) if output is not None else "",
+                                output=output, into=into, bcf=bcf, json_path=json_path, deviation=deviation,
+                                xlsx=xlsx, dyn=dyn)
+    result = PipelineResult(
+        source=source, point_count=scanned.point_count, stairs=found.stairs, models=found.models,
+        checks=found.checks, timings=timings, peak_memory_mb=_peak_rss_mb(), outputs=outputs,
+        rotation=scanned.rotation, merge=merged, deviations=found.deviations, fit_checks=found.fit_checks,
+    )
+    if report is not None:
+        _write_report(report, found, timings if report_timings else None, timings, outputs)
+    return result
+
+
+def _run_config(config, *, output, into, bcf, units, seed, model) -> dict:
+    """The run's settings: the configuration with the call's own over it; seeds the global random state."""
     for name, value in (("into", into), ("bcf", bcf)):
         if value is not None and output is None:
             raise ParameterError(f"The {name!r} parameter of run_pipeline needs an output IFC file. Got output=None instead.")
@@ -321,10 +347,23 @@ def run_pipeline(
     if model is not None:
         pipe["model"] = str(model)
     np.random.seed(int(pipe["seed"]) & 0xFFFFFFFF)  # only for third-party code that draws from the global state
-    timings: dict[str, float] = {}
-    from .progress import timed
+    return cfg
 
-    tiled = None
+
+@dataclass(frozen=True)
+class _Scanned:
+    """The levelled (and, but for a camera frame, classified) cloud; ``tiled`` when it went the tiled path."""
+
+    cloud: PointCloud
+    labels: Any
+    rotation: Any
+    source: str
+    point_count: int
+    tiled: bool
+
+
+def _scan(scan, cfg, read_options, timings) -> _Scanned:
+    pipe = cfg["pipeline"]
     declared = 0 if isinstance(scan, PointCloud) else _declared_points(scan, read_options)
     if _tiles_needed(declared, pipe["tile_above"], scan, read_options):
         from .classify import load_default_model, load_model
@@ -339,22 +378,49 @@ def run_pipeline(
         source = str(scan)
         log.info("%s: %d points in %d tiles; %d kept around the stairwells", source, tiled.point_count,
                  tiled.tiles, len(cloud))
-    else:
-        cloud, labels, rotation, source = _read_level_classify(scan, cfg, pipe, read_options, timings)
+        return _Scanned(cloud=cloud, labels=labels, rotation=rotation, source=source,
+                        point_count=tiled.point_count, tiled=True)
+    cloud, labels, rotation, source = _read_level_classify(scan, cfg, pipe, read_options, timings)
+    return _Scanned(cloud=cloud, labels=labels, rotation=rotation, source=source, point_count=len(cloud), tiled=False)
 
+
+def _stairs_of(scanned: _Scanned, cfg, timings) -> tuple[StairParameters, ...]:
+    """The measured stairs, cut at the storeys; the geometry alone where the classifier found none."""
+    from .progress import timed
+
+    cloud, labels, source = scanned.cloud, scanned.labels, scanned.source
     with timed("extract", timings):
         if labels is None:
             stairs = _by_geometry(cloud, cfg)
         else:
             stairs = tuple(_stage("extract")(cloud, labels, **cfg["extract"]))
-            if not stairs and pipe["geometry_fallback"] and tiled is None:
+            if not stairs and cfg["pipeline"]["geometry_fallback"] and not scanned.tiled:
                 log.info("%s: the classifier found no staircase; searching the geometry alone", source)
                 stairs = _by_geometry(cloud, cfg)
-    point_count = tiled.point_count if tiled is not None else len(cloud)
     if not stairs:
-        raise NoStairFound(f"{source}: no staircase found in {point_count:,} points{unit_hint(cloud)}")
+        raise NoStairFound(f"{source}: no staircase found in {scanned.point_count:,} points{unit_hint(cloud)}")
     with timed("storeys", timings):
         stairs = _split_storeys(stairs, cloud, labels, cfg)
+    return stairs
+
+
+@dataclass(frozen=True)
+class _Found:
+    """What the run measured, designed and checked: what every output is written from."""
+
+    cloud: PointCloud
+    labels: Any
+    source: str
+    stairs: tuple[StairParameters, ...]
+    models: tuple[StairModel, ...]
+    checks: tuple[tuple[Any, ...], ...]
+    fit_checks: tuple[tuple[Any, ...], ...]
+    deviations: tuple[Any, ...]
+
+
+def _design_and_check(stairs, *, cloud, labels, source, template, cfg, codes, timings) -> _Found:
+    from .deviation import stair_deviations
+    from .progress import timed
 
     fit = _stage("fit")
     with timed("fit", timings):
@@ -363,79 +429,76 @@ def run_pipeline(
     with timed("check", timings):
         checks, fit_checks, models = _check_stairs(stairs, models, cfg, codes)
     _warn_implausible(stairs, source)
-    from .deviation import stair_deviations
 
     with timed("deviation", timings):
         deviations = stair_deviations(cloud.xyz, labels, models)
+    return _Found(cloud=cloud, labels=labels, source=source, stairs=stairs, models=models, checks=checks,
+                  fit_checks=fit_checks, deviations=deviations)
 
-    outputs: dict[str, str] = {}
+
+def _write_outputs(found: _Found, cfg, outputs: dict[str, str], *, scan_seed: str, output, into, bcf, json_path,
+                   deviation, xlsx, dyn):
+    """Every file asked for (recorded in ``outputs``); the MergeResult of an ``into`` run, else None."""
+    models, checks, deviations = found.models, found.checks, found.deviations
     merged = None
-    with timed("write", timings):
-        if output is not None:
-            from .rules import results_to_rows
+    if output is not None:
+        from .rules import results_to_rows
 
-            check_rows = [results_to_rows(c) for c in checks]
-            if into is None:
-                _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud), **cfg["ifc"],
-                              deviations=[d.ifc_properties(len(m.flights), len(m.landings))
-                                          for d, m in zip(deviations, models)])
-            else:
-                from .ifc.merge import merge_into
+        check_rows = [results_to_rows(c) for c in checks]
+        if into is None:
+            _stage("ifc")(models, output, checks=check_rows, guid_seed=scan_seed, **cfg["ifc"],
+                          deviations=[d.ifc_properties(len(m.flights), len(m.landings))
+                                      for d, m in zip(deviations, models)])
+        else:
+            from .ifc.merge import merge_into
 
-                merged = merge_into(into, models, output, checks=check_rows, guid_seed=scan_fingerprint(cloud))
-            outputs["ifc"] = str(output)
-        if bcf is not None:
-            from .export.bcf import export_bcf
-            from .ifc.locate import stair_targets
+            merged = merge_into(into, models, output, checks=check_rows, guid_seed=scan_seed)
+        outputs["ifc"] = str(output)
+    if bcf is not None:
+        from .export.bcf import export_bcf
+        from .ifc.locate import stair_targets
 
-            targets = merged.targets if into is not None else stair_targets(staged_file(output))
-            export_bcf(bcf, output, list(zip(targets, checks)))
-            outputs["bcf"] = str(bcf)
-        if json_path is not None:
-            _write_json(json_path, stairs, models, checks, source, fit_checks, deviations)
-            outputs["json"] = str(json_path)
-        if deviation is not None:
-            from .deviation import deviation_cloud
-            from .io import write
+        targets = merged.targets if into is not None else stair_targets(staged_file(output))
+        export_bcf(bcf, output, list(zip(targets, checks)))
+        outputs["bcf"] = str(bcf)
+    if json_path is not None:
+        _write_json(json_path, found.stairs, models, checks, found.source, found.fit_checks, deviations)
+        outputs["json"] = str(json_path)
+    _write_exports(found, outputs, deviation=deviation, xlsx=xlsx, dyn=dyn)
+    return merged
 
-            write(deviation_cloud(cloud, deviations), deviation)
-            outputs["deviation"] = str(deviation)
-        if dyn is not None and xlsx is None:
-            xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
-        if xlsx is not None:
-            from .export import export_excel
 
-            export_excel(models, xlsx, checks=checks)
-            outputs["xlsx"] = str(xlsx)
-        if dyn is not None:
-            from .export import export_dynamo
+def _write_exports(found: _Found, outputs: dict[str, str], *, deviation, xlsx, dyn) -> None:
+    """The deviation cloud, the Excel sheet and the Dynamo graph that reads it."""
+    if deviation is not None:
+        from .deviation import deviation_cloud
+        from .io import write
 
-            export_dynamo(dyn, xlsx)
-            outputs["dyn"] = str(dyn)
-    result = PipelineResult(
-        source=source,
-        point_count=point_count,
-        stairs=stairs,
-        models=models,
-        checks=checks,
-        timings=timings,
-        peak_memory_mb=_peak_rss_mb(),
-        outputs=outputs,
-        rotation=rotation,
-        merge=merged,
-        deviations=deviations,
-        fit_checks=fit_checks,
-    )
-    if report is not None:
-        from .report import render_report
+        write(deviation_cloud(found.cloud, found.deviations), deviation)
+        outputs["deviation"] = str(deviation)
+    if dyn is not None and xlsx is None:
+        xlsx = Path(dyn).with_suffix(".xlsx")  # the Dynamo graph reads this sheet
+    if xlsx is not None:
+        from .export import export_excel
 
-        t0 = time.perf_counter()
-        render_report(report, cloud=cloud, labels=labels, stairs=stairs, models=models, checks=checks,
-                      timings=timings if report_timings else None, title=Path(source).name,
-                      deviations=deviations)
-        timings["report"] = time.perf_counter() - t0
-        outputs["report"] = str(report)
-    return result
+        export_excel(found.models, xlsx, checks=found.checks)
+        outputs["xlsx"] = str(xlsx)
+    if dyn is not None:
+        from .export import export_dynamo
+
+        export_dynamo(dyn, xlsx)
+        outputs["dyn"] = str(dyn)
+
+
+def _write_report(report, found: _Found, shown_timings, timings: dict[str, float], outputs: dict[str, str]) -> None:
+    from .report import render_report
+
+    t0 = time.perf_counter()
+    render_report(report, cloud=found.cloud, labels=found.labels, stairs=found.stairs, models=found.models,
+                  checks=found.checks, timings=shown_timings, title=Path(found.source).name,
+                  deviations=found.deviations)
+    timings["report"] = time.perf_counter() - t0
+    outputs["report"] = str(report)
 
 
 def _without_labels(cloud: PointCloud) -> PointCloud:
