@@ -21,16 +21,6 @@ MAX_POSITIONAL = 10
 # Functions over MAX_LINES that predate the rule, with their length when it came in. They may
 # shrink or go, never grow; a function that is not listed here must stay under the limit.
 LONG_FUNCTIONS: dict[str, int] = {
-    "scan2ifc/design/fit.py:_fit": 137,
-    "scan2ifc/design/fit.py:fit_template": 105,
-    "scan2ifc/design/templates.py:build_model": 124,
-    "scan2ifc/ifc/merge.py:_add": 84,
-    "scan2ifc/ifc/merge.py:merge_into": 86,
-    "scan2ifc/ifc/read.py:_record": 145,
-    "scan2ifc/ifc/read.py:read_ifc_stairs": 94,
-    "scan2ifc/ifc/writer.py:_stair": 140,
-    "scan2ifc/ifc/writer.py:build_ifc": 139,
-    "scan2ifc/pipeline.py:run_pipeline": 172,
     "scan2ifc/stairs/instances.py:regrow_instance": 97,
     # the scene families of issue 24 (rough surveys, elevation maps, foot-of-flight frames) were written
     # beside this rule, not under it: the next to split
@@ -86,10 +76,10 @@ def test_no_long_row_of_positional_arguments():
     assert not rows, "call these by keyword, so a change of argument order cannot pass silently: " + "; ".join(rows)
 
 
-def test_stairs_modules_are_short():
-    long = {p.relative_to(ROOT).as_posix(): n for p in (PACKAGE / "stairs").rglob("*.py")
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500}
-    assert not long, f"modules of scan2ifc/stairs over 500 lines: {long}"
+def test_stairs_and_design_modules_are_short():
+    paths = [*(PACKAGE / "stairs").rglob("*.py"), *(PACKAGE / "design").rglob("*.py")]
+    long = {p.relative_to(ROOT).as_posix(): n for p in paths if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500}
+    assert not long, f"modules of scan2ifc/stairs and scan2ifc/design over 500 lines: {long}"
 
 
 def test_no_import_cycles():
