@@ -216,6 +216,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-samples", action="store_true", help="leave out the four sample scans")
     ap.add_argument("--no-webifc", action="store_true", help="do not open the IFCs with web-ifc")
     ap.add_argument("--keep", default=None, help="folder to keep the written IFCs in (default: a temporary one)")
+    ap.add_argument("--schema", default="IFC4", choices=("IFC4", "IFC4X3"), help="schema written (default IFC4)")
     ap.add_argument("--only", default=None, help="only the scenes whose name contains this")
     args = ap.parse_args(argv)
 
@@ -227,34 +228,44 @@ def main(argv=None) -> int:
     if args.only:
         todo = [t for t in todo if args.only in t[0]]
     webifc = not args.no_webifc and shutil.which("node") is not None and (WEBIFC / "node_modules" / "web-ifc").is_dir()
-    print(f"codes requested: {', '.join(CODES)}; IFCs in {out}; web-ifc {'on' if webifc else 'not installed / off'}")
-    print(f"{'scene':<30}{'stairs':>7}{'designs':>8}{'types':>6}{'flights':>8}{'landings':>9}{'untyped':>8}"
+    print(f"{args.schema}, codes requested: {', '.join(CODES)}; IFCs in {out}; web-ifc {'on' if webifc else 'not installed / off'}")
+    print(f"{'scene':<34}{'stairs':>7}{'designs':>8}{'types':>6}{'flights':>8}{'landings':>9}{'untyped':>8}"
           f"{'obj':>5}{'metrics':>8}{'no mat':>7}{'errors':>7}{'IDS':>6}{'web-ifc':>8}  result / templates")
     failures, no_stair, t0 = [], 0, time.perf_counter()
     for name, kind, what in todo:
         if kind == "scene":
-            cloud = simulate(n_points=args.n_points, noise=args.noise, **what).cloud
+            scan = simulate(n_points=args.n_points, noise=args.noise, **what)
+            cloud, truth = scan.cloud, scan.truth["stairs"]
         else:
             cloud = read(what)
+            truth = json.loads(what.with_suffix(".truth.json").read_text())["stairs"]
         models, rows = models_of(cloud, cloud.attributes["label"])
         if not models:  # the pipeline writes no IFC without a stair (exit 3)
             no_stair += 1
             negative = kind == "scene" and what.get("stair_type") == "none"
-            print(f"{name:<30}{0:>7}  no stair found, no IFC written{'' if negative else '  (a stair was expected!)'}")
+            print(f"{name:<34}{0:>7}  no stair found, no IFC written{'' if negative else '  (a stair was expected!)'}")
             if not negative:
                 failures.append((name, ["no stair extracted"]))
             continue
         path = out / f"{name}.ifc"
-        write_ifc(models, path, checks=rows, guid_seed=name)
+        write_ifc(models, path, checks=rows, guid_seed=name, schema=args.schema)
         r = judge(path, models, CODES, webifc)
-        print(f"{name:<30}{r['stairs']:>7}{r['designs']:>8}{r['stair_types']:>6}{r['flights']:>8}{r['landings']:>9}"
+        materials = sorted({stair_material(m) for m in models})
+        # the material follows the measured construction: say where the measurement missed the truth's
+        open_truth = sum(any(fl.get("open_risers") for fl in t["flights"]) for t in truth)
+        open_written = sum(stair_material(m) == "steel" for m in models)
+        note = "" if open_truth == open_written else (f"  note: {open_truth} stair(s) with open risers in the truth, "
+                                                      f"{open_written} measured so (material from the measurement)")
+        print(f"{name:<34}{r['stairs']:>7}{r['designs']:>8}{r['stair_types']:>6}{r['flights']:>8}{r['landings']:>9}"
               f"{r['untyped']:>8}{r['objectives']:>5}{r['metrics']:>8}{r['no_material']:>7}{r['errors']:>7}"
-              f"{r['ids']:>6}{r['webifc']:>8}  {'pass' if not r['problems'] else 'FAIL'} {','.join(r['templates'])}",
+              f"{r['ids']:>6}{r['webifc']:>8}  {'pass' if not r['problems'] else 'FAIL'} {','.join(r['templates'])} ({'/'.join(materials)}){note}",
               flush=True)
         for p in r["problems"]:
             print(f"    {p}")
         if r["problems"]:
             failures.append((name, r["problems"]))
+    if not args.keep:
+        shutil.rmtree(out, ignore_errors=True)
     print()
     print(f"{len(todo)} scenes ({no_stair} without a stair, no IFC), {time.perf_counter() - t0:.0f} s: "
           + ("all pass" if not failures else f"{len(failures)} fail: {', '.join(n for n, _ in failures)}"))
