@@ -32,6 +32,7 @@ equal goings, equal widths, and landing width where it has landings).
     python benchmarks/bench_ifc_parametric.py --quick        # 14 scenes + 4 samples
     python benchmarks/bench_ifc_parametric.py                # 33 scenes + 4 samples
     python benchmarks/bench_ifc_parametric.py --quick --keep out/   # keep the IFCs
+    python benchmarks/bench_ifc_parametric.py --no-samples --templates --only template-   # the 25 designs alone
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ import ifcopenshell.validate
 from bench_extraction import scenes
 
 from scan2ifc.design.fit import AS_MEASURED, fit_template
+from scan2ifc.design.templates import load_templates
 from scan2ifc.ifc import write_ifc
 from scan2ifc.ifc.parametric import stair_material
 from scan2ifc.io import read
@@ -217,6 +219,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-webifc", action="store_true", help="do not open the IFCs with web-ifc")
     ap.add_argument("--keep", default=None, help="folder to keep the written IFCs in (default: a temporary one)")
     ap.add_argument("--schema", default="IFC4", choices=("IFC4", "IFC4X3"), help="schema written (default IFC4)")
+    ap.add_argument("--templates", action="store_true", help="also every design of templates/stairs, built at its defaults")
     ap.add_argument("--only", default=None, help="only the scenes whose name contains this")
     args = ap.parse_args(argv)
 
@@ -225,25 +228,32 @@ def main(argv=None) -> int:
     todo = [(name, "scene", kw) for name, kw in scenes(args.quick)]
     if not args.no_samples:
         todo += [(f"sample-{s}", "sample", REPO / "samples" / f"{s}.laz") for s in SAMPLES]
+    if args.templates:  # every design built as it stands (the winders, which no scene has, among them)
+        todo += [(f"template-{n}", "template", n) for n in sorted(load_templates())]
     if args.only:
         todo = [t for t in todo if args.only in t[0]]
+    w = max([len(t[0]) for t in todo] + [20]) + 2  # the scene column
     webifc = not args.no_webifc and shutil.which("node") is not None and (WEBIFC / "node_modules" / "web-ifc").is_dir()
     print(f"{args.schema}, codes requested: {', '.join(CODES)}; IFCs in {out}; web-ifc {'on' if webifc else 'not installed / off'}")
-    print(f"{'scene':<34}{'stairs':>7}{'designs':>8}{'types':>6}{'flights':>8}{'landings':>9}{'untyped':>8}"
+    print(f"{'scene':<{w}}{'stairs':>7}{'designs':>8}{'types':>6}{'flights':>8}{'landings':>9}{'untyped':>8}"
           f"{'obj':>5}{'metrics':>8}{'no mat':>7}{'errors':>7}{'IDS':>6}{'web-ifc':>8}  result / templates")
     failures, no_stair, t0 = [], 0, time.perf_counter()
     for name, kind, what in todo:
         if kind == "scene":
             scan = simulate(n_points=args.n_points, noise=args.noise, **what)
             cloud, truth = scan.cloud, scan.truth["stairs"]
-        else:
+        elif kind == "sample":
             cloud = read(what)
             truth = json.loads(what.with_suffix(".truth.json").read_text())["stairs"]
-        models, rows = models_of(cloud, cloud.attributes["label"])
+        if kind == "template":
+            models = [load_templates()[what].build(handrail_height=0.9, name=what)]
+            rows, truth = [results_to_rows(check_rules(models[0], CODES, constraints=False))], []
+        else:
+            models, rows = models_of(cloud, cloud.attributes["label"])
         if not models:  # the pipeline writes no IFC without a stair (exit 3)
             no_stair += 1
             negative = kind == "scene" and what.get("stair_type") == "none"
-            print(f"{name:<34}{0:>7}  no stair found, no IFC written{'' if negative else '  (a stair was expected!)'}")
+            print(f"{name:<{w}}{0:>7}  no stair found, no IFC written{'' if negative else '  (a stair was expected!)'}")
             if not negative:
                 failures.append((name, ["no stair extracted"]))
             continue
@@ -256,7 +266,7 @@ def main(argv=None) -> int:
         open_written = sum(stair_material(m) == "steel" for m in models)
         note = "" if open_truth == open_written else (f"  note: {open_truth} stair(s) with open risers in the truth, "
                                                       f"{open_written} measured so (material from the measurement)")
-        print(f"{name:<34}{r['stairs']:>7}{r['designs']:>8}{r['stair_types']:>6}{r['flights']:>8}{r['landings']:>9}"
+        print(f"{name:<{w}}{r['stairs']:>7}{r['designs']:>8}{r['stair_types']:>6}{r['flights']:>8}{r['landings']:>9}"
               f"{r['untyped']:>8}{r['objectives']:>5}{r['metrics']:>8}{r['no_material']:>7}{r['errors']:>7}"
               f"{r['ids']:>6}{r['webifc']:>8}  {'pass' if not r['problems'] else 'FAIL'} {','.join(r['templates'])} ({'/'.join(materials)}){note}",
               flush=True)
