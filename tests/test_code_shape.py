@@ -24,11 +24,9 @@ LONG_FUNCTIONS: dict[str, int] = {
     "scan2ifc/stairs/instances.py:regrow_instance": 97,
     # the scene families of issue 24 (rough surveys, elevation maps, foot-of-flight frames) were written
     # beside this rule, not under it: the next to split
-    "scan2ifc/synth/elevation.py:elevation_map": 93,
     "scan2ifc/synth/scanner.py:scan_mesh": 230,
     "scan2ifc/synth/scene.py:_stairwell": 167,
     "scan2ifc/synth/scene.py:build_scene": 224,
-    "scan2ifc/synth/simulate.py:simulate": 88,
 }
 
 

@@ -24,6 +24,71 @@ def _walk_height(f, a: np.ndarray) -> np.ndarray:
     return f.start[2] + np.clip(a / max(run, 1e-6), 0.0, 1.0) * rise
 
 
+def _grid_cells(st, origin: np.ndarray, *, cell: float, margin: float, side_margin: float) -> np.ndarray:
+    """(n, 2) world plan positions of the centres of the grid's cells: a ``cell`` grid in the
+    scene's frame over the flights (with their margins) and the landings."""
+    corners = []
+    for f in st.flights:
+        d = np.asarray(f.direction, float)
+        left = np.array([-d[1], d[0]])
+        run = float(np.sum(f.goings))
+        h = f.width.value / 2 + side_margin
+        s = np.asarray(f.start[:2], float)
+        for a in (-margin, run + margin):
+            for c in (-h, h):
+                corners.append(s + d * a + left * c)
+    for lnd in st.landings:
+        corners += [np.asarray(p, float) for p in lnd.outline]
+    corners = np.asarray(corners) - origin[:2]
+    lo = np.floor(corners.min(axis=0) / cell) * cell
+    hi = np.ceil(corners.max(axis=0) / cell) * cell
+    gx = np.arange(lo[0] + cell / 2, hi[0], cell)
+    gy = np.arange(lo[1] + cell / 2, hi[1], cell)
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel()]) + origin[:2]
+
+
+def _ray_start_heights(st, P: np.ndarray, *, margin: float, side_margin: float, clearance: float) -> np.ndarray:
+    """(n,) the height each cell's ray starts from: ``clearance`` above the highest walking
+    line (flight or landing) over the cell; -inf where none is."""
+    start = np.full(len(P), -np.inf)
+    for f in st.flights:
+        d = np.asarray(f.direction, float)
+        left = np.array([-d[1], d[0]])
+        rel = P - np.asarray(f.start[:2], float)
+        a, c = rel @ d, rel @ left
+        run = float(np.sum(f.goings))
+        inside = (a >= -margin) & (a <= run + margin) & (np.abs(c) <= f.width.value / 2 + side_margin)
+        start[inside] = np.maximum(start[inside], _walk_height(f, a[inside]) + clearance)
+    for lnd in st.landings:
+        poly = np.asarray(lnd.outline, float)
+        inside = np.ones(len(P), bool)
+        for i in range(len(poly)):
+            e = poly[(i + 1) % len(poly)] - poly[i]
+            r = P - poly[i]
+            inside &= (e[0] * r[:, 1] - e[1] * r[:, 0]) >= -1e-9  # counter-clockwise outline
+        start[inside] = np.maximum(start[inside], lnd.elevation.value + clearance)
+    return start
+
+
+def _cast_down(scene, P: np.ndarray, start: np.ndarray, origin: np.ndarray):
+    """The distance ``t`` (float32, inf for a miss) and the triangle ``tri`` (int64) of one
+    vertical ray per cell, cast straight down from ``start``."""
+    caster = _Caster(scene.vertices - origin, scene.triangles)
+    org = np.column_stack([P - origin[:2], start - origin[2]]).astype(np.float32)
+    # one ray per cell, straight down: cast them as rays from their own origins
+    t = np.empty(len(P), np.float32)
+    tri = np.empty(len(P), np.int64)
+    o3d = caster._o3d
+    rays = np.zeros((len(P), 6), np.float32)
+    rays[:, :3] = org
+    rays[:, 5] = -1.0
+    ans = caster.scene.cast_rays(o3d.core.Tensor(rays))
+    t[:] = ans["t_hit"].numpy()
+    tri[:] = ans["primitive_ids"].numpy().astype(np.int64)
+    return t, tri
+
+
 def elevation_map(scene, *, stair: int = 0, cell: float = 0.02, margin: float = 0.6, side_margin: float = 0.15,
                   clearance: float = 0.6, noise: float = 0.003, seed: int = 0,
                   source: str = "synth:elevation") -> PointCloud:
@@ -51,56 +116,11 @@ def elevation_map(scene, *, stair: int = 0, cell: float = 0.02, margin: float = 
                 f"an index below {len(scene.stairs)}", stair)
     st = scene.stairs[stair]
     origin = np.asarray(scene.origin, float)
-    corners = []
-    for f in st.flights:
-        d = np.asarray(f.direction, float)
-        left = np.array([-d[1], d[0]])
-        run = float(np.sum(f.goings))
-        h = f.width.value / 2 + side_margin
-        s = np.asarray(f.start[:2], float)
-        for a in (-margin, run + margin):
-            for c in (-h, h):
-                corners.append(s + d * a + left * c)
-    for lnd in st.landings:
-        corners += [np.asarray(p, float) for p in lnd.outline]
-    corners = np.asarray(corners) - origin[:2]
-    lo = np.floor(corners.min(axis=0) / cell) * cell
-    hi = np.ceil(corners.max(axis=0) / cell) * cell
-    gx = np.arange(lo[0] + cell / 2, hi[0], cell)
-    gy = np.arange(lo[1] + cell / 2, hi[1], cell)
-    X, Y = np.meshgrid(gx, gy, indexing="ij")
-    P = np.column_stack([X.ravel(), Y.ravel()]) + origin[:2]
-    start = np.full(len(P), -np.inf)
-    for f in st.flights:
-        d = np.asarray(f.direction, float)
-        left = np.array([-d[1], d[0]])
-        rel = P - np.asarray(f.start[:2], float)
-        a, c = rel @ d, rel @ left
-        run = float(np.sum(f.goings))
-        inside = (a >= -margin) & (a <= run + margin) & (np.abs(c) <= f.width.value / 2 + side_margin)
-        start[inside] = np.maximum(start[inside], _walk_height(f, a[inside]) + clearance)
-    for lnd in st.landings:
-        poly = np.asarray(lnd.outline, float)
-        inside = np.ones(len(P), bool)
-        for i in range(len(poly)):
-            e = poly[(i + 1) % len(poly)] - poly[i]
-            r = P - poly[i]
-            inside &= (e[0] * r[:, 1] - e[1] * r[:, 0]) >= -1e-9  # counter-clockwise outline
-        start[inside] = np.maximum(start[inside], lnd.elevation.value + clearance)
+    P = _grid_cells(st, origin, cell=cell, margin=margin, side_margin=side_margin)
+    start = _ray_start_heights(st, P, margin=margin, side_margin=side_margin, clearance=clearance)
     keep = np.isfinite(start)
     P, start = P[keep], start[keep]
-    caster = _Caster(scene.vertices - origin, scene.triangles)
-    org = np.column_stack([P - origin[:2], start - origin[2]]).astype(np.float32)
-    # one ray per cell, straight down: cast them as rays from their own origins
-    t = np.empty(len(P), np.float32)
-    tri = np.empty(len(P), np.int64)
-    o3d = caster._o3d
-    rays = np.zeros((len(P), 6), np.float32)
-    rays[:, :3] = org
-    rays[:, 5] = -1.0
-    ans = caster.scene.cast_rays(o3d.core.Tensor(rays))
-    t[:] = ans["t_hit"].numpy()
-    tri[:] = ans["primitive_ids"].numpy().astype(np.int64)
+    t, tri = _cast_down(scene, P, start, origin)
     # a ray that started inside a slab meets its underside: a robot's map has no ceiling
     hit = np.isfinite(t) & (scene.triangle_label[np.maximum(tri, 0)] != int(Label.CEILING))
     rng = np.random.default_rng([int(seed), 0xE1E7])

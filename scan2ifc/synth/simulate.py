@@ -164,13 +164,23 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     check_param(rough is None or mode == "rough", "rough", "simulate", "None unless mode='rough'", rough)
     scene = build_scene(stair_type, turn, seed, two_stairs=two_stairs, offset=offset, rotation=rotation, **scene_kw)
     scan_kw = dict(scan_kw or {})
-    extra_info = {}
     if mode == "elevation":
         check_param(len(scene.stairs) > 0, "stair_type", "simulate", "a staircase for mode='elevation'", stair_type)
         cloud = elevation_map(scene, noise=noise, seed=seed, **dict(elevation_kw or {}))
         return _finish(scene=scene, cloud=cloud, seed=seed, mode=mode, noise=noise, st=np.zeros((0, 3)), turn=turn,
             frame=frame, pose=None, extra_info={"elevation": dict(elevation_kw or {})},
             stair_type=stair_type)
+    st, extra_info = _survey_stations(scene, mode, stations, rough, camera, seed, scan_kw)
+    pose = _sensor_pose(scene, st, seed, scan_kw) if mode == "rgbd" else None
+    cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **scan_kw)
+    return _finish(scene=scene, cloud=cloud, seed=seed, mode=mode, noise=noise, st=st, turn=turn, frame=frame,
+        pose=pose, extra_info=extra_info, stair_type=stair_type)
+
+
+def _survey_stations(scene: Scene, mode: str, stations, rough, camera, seed: int, scan_kw: dict):
+    """The scanner positions of a survey and what its truth says about them; fills
+    ``scan_kw`` with the rough survey's and the foot camera's settings."""
+    extra_info = {}
     if mode == "rough":
         st, rough_kw, extra_info = rough_survey(scene, rough, seed)
         if stations is not None:
@@ -187,20 +197,22 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
             st = cam[:1]
         scan_kw.setdefault("look_at", cam[1])
         extra_info["camera"] = "foot"
-    pose = None
-    if mode == "rgbd":
-        # the camera is hand-held: rolled a few degrees, and its pose is part of the truth
-        roll = scan_kw.pop("roll", None)
-        if roll is None:
-            roll = math.radians(np.random.default_rng([int(seed), 0xCA]).uniform(-8.0, 8.0))
-        look = np.asarray(scan_kw.get("look_at", scene.camera[1]), float)
-        pose = np.eye(4)
-        pose[:3, :3] = camera_rotation(st[0], look, roll)
-        pose[:3, 3] = st[0]
-        scan_kw["roll"] = roll
-    cloud = scan_scene(scene, stations=st, mode=mode, n_points=n_points, noise=noise, seed=seed, **scan_kw)
-    return _finish(scene=scene, cloud=cloud, seed=seed, mode=mode, noise=noise, st=st, turn=turn, frame=frame,
-        pose=pose, extra_info=extra_info, stair_type=stair_type)
+    return st, extra_info
+
+
+def _sensor_pose(scene: Scene, st: np.ndarray, seed: int, scan_kw: dict) -> np.ndarray:
+    """(4, 4) camera to world of a hand-held depth camera at ``st[0]``: it is rolled a few
+    degrees (drawn from the seed unless ``scan_kw`` names it), and its pose is part of the truth;
+    sets ``scan_kw["roll"]``."""
+    roll = scan_kw.pop("roll", None)
+    if roll is None:
+        roll = math.radians(np.random.default_rng([int(seed), 0xCA]).uniform(-8.0, 8.0))
+    look = np.asarray(scan_kw.get("look_at", scene.camera[1]), float)
+    pose = np.eye(4)
+    pose[:3, :3] = camera_rotation(st[0], look, roll)
+    pose[:3, 3] = st[0]
+    scan_kw["roll"] = roll
+    return pose
 
 
 def _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, stair_type) -> SimulatedScan:
