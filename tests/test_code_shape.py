@@ -25,7 +25,6 @@ LONG_FUNCTIONS: dict[str, int] = {
     # the scene families of issue 24 (rough surveys, elevation maps, foot-of-flight frames) were written
     # beside this rule, not under it: the next to split
     "scan2ifc/synth/scanner.py:scan_mesh": 230,
-    "scan2ifc/synth/scene.py:_stairwell": 167,
     "scan2ifc/synth/scene.py:build_scene": 224,
 }
 

@@ -481,6 +481,221 @@ class _Stairwell:
     door_y: tuple  # door (y0, y1) in the -x wall, per storey
 
 
+@dataclass(frozen=True, eq=False)
+class _WellPlan:
+    """Where a staircase stands in its stairwell (stair frame): the room around it, the
+    opening it leaves in the slab above and the strip it arrives on. A plain room has no
+    staircase: ``stair`` and ``arrival`` are None and the lists empty."""
+
+    room: tuple  # inner (x0, y0, x1, y1)
+    stair: StairParameters | None
+    flights: list
+    landings: list
+    hole: list  # the slab opening, as rectangles
+    keep: list  # rectangles of slab kept inside the opening
+    arrival: tuple | None  # the slab strip the last flight arrives on
+    arrival_side: str | None  # the room's side the last flight heads to
+    footprint: tuple  # the staircase's (x0, y0, x1, y1)
+    end_clearance: float  # the floor beyond the last flight
+
+
+def _stair_in_well(mb: MeshBuilder, rng, design: sc.StairDesign, *, instance: int, clutter: float,
+                   wall_gaps: dict | None) -> _WellPlan:
+    """Build the staircase into ``mb`` and draw the room around it."""
+    stair_mb = MeshBuilder()
+    flights, landings = sc.build_staircase(stair_mb, design, instance=instance, rng=rng, bottom_depth=0.0)
+    fx0, fy0, fx1, fy1 = sc.footprint(flights, landings)
+    last = flights[-1]
+    d_last = last.direction
+    m_start = rng.uniform(1.3, 2.6)
+    m_end = rng.uniform(1.3, 2.6)
+    clear = {s: rng.uniform(0.01, 0.06) for s in ("-x", "+x", "-y", "+y")}
+    clear.update(wall_gaps or {})
+    clear["-x"] = m_start
+    side = {(1, 0): "+x", (-1, 0): "-x", (0, 1): "+y", (0, -1): "-y"}[tuple(int(round(v)) for v in d_last)]
+    clear[side] = max(clear[side], m_end)
+    if design.stair_type in ("straight", "two_straight"):
+        clear["-y"] = max(clear["-y"], rng.uniform(0.3, 1.6))  # open side, with the railing
+    room = (fx0 - clear["-x"], fy0 - clear["-y"], fx1 + clear["+x"], fy1 + clear["+y"])
+    # hole in the slab above: the footprint, except the strip the last flight arrives on
+    e = last.end
+    n = last.left
+    hw = last.width / 2
+    beyond = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * 50 - n * hw, e[:2] + d_last * 50 + n * hw])
+    strip = (max(beyond[:, 0].min(), fx0), max(beyond[:, 1].min(), fy0), min(beyond[:, 0].max(), fx1),
+             min(beyond[:, 1].max(), fy1))
+    arrival_depth = 0.3
+    arr = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * arrival_depth - n * hw,
+                    e[:2] + d_last * arrival_depth + n * hw])
+    arrival = (arr[:, 0].min(), arr[:, 1].min(), arr[:, 0].max(), arr[:, 1].max())
+    hole = (fx0, fy0, fx1, fy1)
+    # the part of the strip inside the footprint is slab again
+    hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
+    stair_param = sc.parameters(design, flights, landings, name=f"stair {instance}")
+    _place_mesh(mb, stair_mb, _Placement())
+    for l in landings:
+        if rng.random() < clutter:
+            _landing_clutter(mb, rng, l, flights)
+    return _WellPlan(room, stair_param, flights, landings, hole_minus, [arrival], arrival, side,
+                     (fx0, fy0, fx1, fy1), m_end)
+
+
+def _plain_room(rng, room_size) -> _WellPlan:
+    """A room without a staircase (the ``none`` stair type), its door wall on x = 0."""
+    w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
+    return _WellPlan((-w, -d / 2, 0.0, d / 2), None, [], [], [], [], None, None, (0.0, 0.0, 0.0, 0.0), 0.0)
+
+
+def _well_slabs(mb: MeshBuilder, rng, design, plan: _WellPlan, outer, *, instance: int, storey: float,
+                upper: float, slab: float, mid_t: float, colors: dict) -> None:
+    """The bottom floor, the slab between the storeys (with the stair opening and its
+    guard rails) and the top ceiling."""
+    fc = colors["floor"]
+    mb.box((outer[0], outer[1], -slab), (outer[2], outer[3], 0.0), Label.FLOOR, 0, fc)
+    zt = storey
+    for r in _rect_cells(outer, plan.hole, plan.keep):
+        mb.box((r[0], r[1], zt - mid_t), (r[2], r[3], zt), Label.FLOOR, 0, fc, face_labels=_slab_faces())
+    arrival = plan.arrival
+    if arrival is not None:
+        # the slab edge the last flight arrives at is the flight's top riser
+        faces = _slab_faces()
+        key = {"+x": "side30", "-x": "side12", "+y": "side01", "-y": "side23"}[plan.arrival_side]
+        faces[key] = Label.STAIR
+        mb.box((arrival[0], arrival[1], zt - mid_t), (arrival[2], arrival[3], zt), Label.FLOOR, 0, fc,
+               face_labels=faces, face_instances={key: instance})
+    if design is not None:
+        _guard_rails(mb, rng, plan.hole, arrival, plan.room, zt, instance, design.handrail_height, design.balusters)
+    top = storey + upper
+    mb.box((outer[0], outer[1], top), (outer[2], outer[3], top + slab), Label.CEILING, 0, colors["ceiling"])
+
+
+def _corridor_door(mb: MeshBuilder, rng, room, outer, zb: float, ht: float, door_w: float, color) -> float:
+    """The -x wall of one storey with its door into the corridor (the leaf mostly there,
+    open); returns the door's low y."""
+    x0, y0, x1, y1 = room
+    lo, hi = y0 + 0.2, y1 - 0.2 - door_w
+    dy = rng.uniform(lo, hi) if hi > lo else (y0 + y1) / 2 - door_w / 2
+    dh = min(rng.uniform(2.0, 2.2), ht - 0.1)
+    _wall(mb, "y", outer[0], x0, outer[1], outer[3], zb, zb + ht, doors=[(dy, dy + door_w, dh)], color=color)
+    if rng.random() < 0.75:
+        # the door leaf, open into the corridor
+        ang = math.radians(rng.uniform(25.0, 110.0))
+        hinge_at_low = rng.random() < 0.5
+        hinge = (outer[0], dy) if hinge_at_low else (outer[0], dy + door_w)
+        closed = np.array([0.0, 1.0 if hinge_at_low else -1.0])
+        opened = np.array([-math.sin(ang), closed[1] * math.cos(ang)])
+        _door_leaf(mb, hinge, closed, opened, door_w - 0.02, zb + 0.01, dh - 0.02,
+                   _jitter_color(rng, (150, 120, 90) if rng.random() < 0.5 else (200, 200, 200), 10))
+    return dy
+
+
+def _outer_walls(mb: MeshBuilder, rng, room, outer, zb: float, ht: float, p_window: float, color) -> None:
+    """The east, south and north walls of one storey, sometimes with a window (the laser
+    goes through the glass)."""
+    x0, y0, x1, y1 = room
+    windows = {"east": [], "south": [], "north": []}
+    if rng.random() < p_window:
+        wall_name = str(rng.choice(list(windows)))
+        span = (y0, y1) if wall_name == "east" else (x0, x1)
+        ww = min(rng.uniform(0.8, 1.6), span[1] - span[0] - 0.6)
+        sill = rng.uniform(0.8, 1.0)
+        head = min(sill + rng.uniform(1.0, 1.5), ht - 0.25)
+        if ww > 0.4 and head - sill > 0.5:
+            w0 = rng.uniform(span[0] + 0.3, span[1] - 0.3 - ww)
+            windows[wall_name].append((w0, w0 + ww, sill, head))
+    _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, doors=windows["east"], color=color)
+    _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, doors=windows["south"], color=color)
+    _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, doors=windows["north"], color=color)
+    frame_col = (235, 235, 235) if rng.random() < 0.6 else (70, 70, 72)
+    for name, (axis, c0, c1) in {"east": ("y", x1, outer[2]), "south": ("x", outer[1], y0),
+                                 "north": ("x", y1, outer[3])}.items():
+        for w0, w1, sill, head in windows[name]:
+            _window_frame(mb, axis, c0, c1, w0, w1, zb + sill, zb + head, frame_col)
+
+
+def _well_storeys(mb: MeshBuilder, rng, plan: _WellPlan, outer, *, has_stair: bool, storey: float,
+                  upper: float, mid_t: float, p_window: float, color) -> list:
+    """Walls, doors, windows and ceiling lights of both storeys; returns each door's (y0, y1)."""
+    x0, y0, x1, y1 = plan.room
+    door_w = rng.uniform(0.9, 1.3)
+    doors_y = []
+    for zb, ht in ((0.0, storey - mid_t), (storey, upper)):
+        dy = _corridor_door(mb, rng, plan.room, outer, zb, ht, door_w, color)
+        doors_y.append((dy, dy + door_w))
+        # ceiling lights of this storey, outside the stair opening
+        z_ceil = storey - mid_t if zb == 0.0 else storey + upper
+        # (below the slab with the stair opening only over the floor in front of the stair)
+        lamp_room = (x0, y0, plan.footprint[0], y1) if zb == 0.0 and has_stair else (x0, y0, x1, y1)
+        _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
+        _outer_walls(mb, rng, plan.room, outer, zb, ht, p_window, color)
+    return doors_y
+
+
+def _stair_stations(mb: MeshBuilder, rng, plan: _WellPlan, doors_y, *, storey: float, mid_t: float, eye: float):
+    """Stations (bottom floor in front of the stair, the top floor at the arrival, the
+    landings), the walking path up the stair and the depth camera of a stairwell; and
+    sometimes furniture near the stair foot. Returns (stations, path, camera)."""
+    x0, y0, x1, y1 = plan.room
+    fx0, fy0, fx1, fy1 = plan.footprint
+    flights, landings = plan.flights, plan.landings
+    last = flights[-1]
+    d_last = last.direction
+    taken = []
+
+    # (the floor in front of the stair, x < fx0, has the slab above it)
+    def tripod():  # instrument height above the floor
+        return eye + rng.uniform(-0.25, 0.2)
+
+    st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), tripod()])
+    ea = last.end[:2] + d_last * min(1.0, 0.5 * plan.end_clearance)
+    st_top = np.array([ea[0], ea[1], storey + tripod()])
+    stations = [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + tripod()]) for l in landings]
+    # walking path up the stair, on the centre line, eye height above the treads
+    path = [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0]
+    for k, f in enumerate(flights):
+        for t in np.linspace(0.0, 1.0, max(2, int(f.run / 0.3) + 1)):
+            p = f.start[:2] + f.direction * (f.run * t - 0.4 * (t == 0))
+            path.append(np.array([p[0], p[1], f.start[2] + f.rise * t + eye]))
+        if k < len(landings):
+            lnd = landings[k]
+            c = np.mean(lnd.outline, axis=0)
+            path.append(np.array([c[0], c[1], lnd.elevation + eye]))
+    path.append(st_top)
+    path.append(np.array([x0 + 0.3, (doors_y[1][0] + doors_y[1][1]) / 2, storey + eye]))
+    # a hand-held depth camera in front of the stair foot, looking down at the lower steps
+    f0 = flights[0]
+    along = f0.run * rng.uniform(0.0, 0.35)
+    look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
+    back = min(rng.uniform(1.0, 2.2), f0.start[0] - x0 - 0.3)
+    camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
+    # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
+    free = (x0 + 0.05, y0 + 0.05, fx0 - 0.3, y1 - 0.05)
+    fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
+          (x0 - 0.1, doors_y[0][0] - 0.6, x0 + 1.2, doors_y[0][1] + 0.6)]
+    fp += [(fx0, fy0, fx1, fy1)]
+    taken += fp
+    if rng.random() < 0.5:
+        _furnish(mb, rng, free, 0.0, storey - mid_t, taken, int(rng.integers(1, 3)))
+    return stations, path, camera
+
+
+def _room_stations(mb: MeshBuilder, rng, room, doors_y, *, storey: float, upper: float, slab: float, eye: float):
+    """A station per storey in the middle of a plain room, a walk in, the camera, and the
+    room's furniture. Returns (stations, path, camera)."""
+    x0, y0, x1, y1 = room
+    st0 = np.array([(x0 + x1) / 2 + rng.uniform(-0.5, 0.5), (y0 + y1) / 2 + rng.uniform(-0.5, 0.5), eye])
+    st1 = st0 + [0, 0, storey]
+    stations = [st0, st1]
+    path = [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0,
+            np.array([x1 - 0.5, (y0 + y1) / 2, eye])]
+    camera = (st0 * [1, 1, 0] + [0, 0, 1.4], np.array([x1, (y0 + y1) / 2, 0.5]))
+    for z, st in ((0.0, st0), (storey, st1)):
+        tk = [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6),
+              (x0 - 0.1, doors_y[0][0] - 0.8, x0 + 1.2, doors_y[1][1] + 0.8)]
+        _furnish(mb, rng, room, z, storey - slab if z == 0 else upper, tk, int(rng.integers(4, 9)))
+    return stations, path, camera
+
+
 def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: float, upper: float,
                slab: float, wall: float, colors: dict, room_size=None, windows: float = 0.5,
                clutter: float = 0.3, wall_gaps: dict | None = None) -> _Stairwell:
@@ -489,165 +704,24 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
     between the staircase and each wall ('-y', '+x', '+y'; default 1-6 cm)."""
     p_window = float(windows)
     mb = MeshBuilder()
-    stations, path = [], []
     eye = 1.5
     if design is not None:
-        stair_mb = MeshBuilder()
-        flights, landings = sc.build_staircase(stair_mb, design, instance=instance, rng=rng, bottom_depth=0.0)
-        fx0, fy0, fx1, fy1 = sc.footprint(flights, landings)
-        last = flights[-1]
-        d_last = last.direction
-        m_start = rng.uniform(1.3, 2.6)
-        m_end = rng.uniform(1.3, 2.6)
-        clear = {s: rng.uniform(0.01, 0.06) for s in ("-x", "+x", "-y", "+y")}
-        clear.update(wall_gaps or {})
-        clear["-x"] = m_start
-        side = {(1, 0): "+x", (-1, 0): "-x", (0, 1): "+y", (0, -1): "-y"}[tuple(int(round(v)) for v in d_last)]
-        clear[side] = max(clear[side], m_end)
-        if design.stair_type in ("straight", "two_straight"):
-            clear["-y"] = max(clear["-y"], rng.uniform(0.3, 1.6))  # open side, with the railing
-        room = (fx0 - clear["-x"], fy0 - clear["-y"], fx1 + clear["+x"], fy1 + clear["+y"])
-        # hole in the slab above: the footprint, except the strip the last flight arrives on
-        e = last.end
-        n = last.left
-        hw = last.width / 2
-        beyond = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * 50 - n * hw, e[:2] + d_last * 50 + n * hw])
-        strip = (max(beyond[:, 0].min(), fx0), max(beyond[:, 1].min(), fy0), min(beyond[:, 0].max(), fx1),
-                 min(beyond[:, 1].max(), fy1))
-        arrival_depth = 0.3
-        arr = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * arrival_depth - n * hw,
-                        e[:2] + d_last * arrival_depth + n * hw])
-        arrival = (arr[:, 0].min(), arr[:, 1].min(), arr[:, 0].max(), arr[:, 1].max())
-        hole = (fx0, fy0, fx1, fy1)
-        keep = [arrival]
-        # the part of the strip inside the footprint is slab again
-        hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
-        stair_param = sc.parameters(design, flights, landings, name=f"stair {instance}")
-        _place_mesh(mb, stair_mb, _Placement())
-        for l in landings:
-            if rng.random() < clutter:
-                _landing_clutter(mb, rng, l, flights)
+        plan = _stair_in_well(mb, rng, design, instance=instance, clutter=clutter, wall_gaps=wall_gaps)
     else:
-        w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
-        room = (-w, -d / 2, 0.0, d / 2)
-        hole_minus, keep, arrival = [], [], None
-        fx0 = 0.0
-        stair_param = None
-        flights, landings = [], []
-    x0, y0, x1, y1 = room
+        plan = _plain_room(rng, room_size)
+    x0, y0, x1, y1 = plan.room
     outer = (x0 - wall, y0 - wall, x1 + wall, y1 + wall)
-    wc, cc, fc = colors["wall"], colors["ceiling"], colors["floor"]
-    # slabs: bottom floor, the slab between the storeys, the top ceiling
-    mb.box((outer[0], outer[1], -slab), (outer[2], outer[3], 0.0), Label.FLOOR, 0, fc)
-    zt = storey
     mid_t = design.landing_thickness if design is not None else slab
-    for r in _rect_cells(outer, hole_minus, keep):
-        mb.box((r[0], r[1], zt - mid_t), (r[2], r[3], zt), Label.FLOOR, 0, fc, face_labels=_slab_faces())
-    if arrival is not None:
-        # the slab edge the last flight arrives at is the flight's top riser
-        faces = _slab_faces()
-        key = {"+x": "side30", "-x": "side12", "+y": "side01", "-y": "side23"}[side]
-        faces[key] = Label.STAIR
-        mb.box((arrival[0], arrival[1], zt - mid_t), (arrival[2], arrival[3], zt), Label.FLOOR, 0, fc,
-               face_labels=faces, face_instances={key: instance})
+    _well_slabs(mb, rng, design, plan, outer, instance=instance, storey=storey, upper=upper, slab=slab,
+                mid_t=mid_t, colors=colors)
+    doors_y = _well_storeys(mb, rng, plan, outer, has_stair=design is not None, storey=storey, upper=upper,
+                            mid_t=mid_t, p_window=p_window, color=colors["wall"])
     if design is not None:
-        _guard_rails(mb, rng, hole_minus, arrival, room, zt, instance, design.handrail_height, design.balusters)
-    top = storey + upper
-    mb.box((outer[0], outer[1], top), (outer[2], outer[3], top + slab), Label.CEILING, 0, cc)
-    # walls with a door into the corridor (the -x wall) on each storey
-    door_w = rng.uniform(0.9, 1.3)
-    doors_y = []
-    for zb, ht in ((0.0, storey - mid_t), (storey, upper)):
-        lo, hi = y0 + 0.2, y1 - 0.2 - door_w
-        dy = rng.uniform(lo, hi) if hi > lo else (y0 + y1) / 2 - door_w / 2
-        dh = min(rng.uniform(2.0, 2.2), ht - 0.1)
-        doors_y.append((dy, dy + door_w))
-        _wall(mb, "y", outer[0], x0, outer[1], outer[3], zb, zb + ht, doors=[(dy, dy + door_w, dh)], color=wc)
-        if rng.random() < 0.75:
-            # the door leaf, open into the corridor
-            ang = math.radians(rng.uniform(25.0, 110.0))
-            hinge_at_low = rng.random() < 0.5
-            hinge = (outer[0], dy) if hinge_at_low else (outer[0], dy + door_w)
-            closed = np.array([0.0, 1.0 if hinge_at_low else -1.0])
-            opened = np.array([-math.sin(ang), closed[1] * math.cos(ang)])
-            _door_leaf(mb, hinge, closed, opened, door_w - 0.02, zb + 0.01, dh - 0.02,
-                       _jitter_color(rng, (150, 120, 90) if rng.random() < 0.5 else (200, 200, 200), 10))
-        # ceiling lights of this storey, outside the stair opening
-        z_ceil = storey - mid_t if zb == 0.0 else storey + upper
-        # (below the slab with the stair opening only over the floor in front of the stair)
-        lamp_room = (x0, y0, fx0, y1) if zb == 0.0 and design is not None else (x0, y0, x1, y1)
-        _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
-        # the outer walls, sometimes with a window (the laser goes through the glass)
-        windows = {"east": [], "south": [], "north": []}
-        if rng.random() < p_window:
-            wall_name = str(rng.choice(list(windows)))
-            span = (y0, y1) if wall_name == "east" else (x0, x1)
-            ww = min(rng.uniform(0.8, 1.6), span[1] - span[0] - 0.6)
-            sill = rng.uniform(0.8, 1.0)
-            head = min(sill + rng.uniform(1.0, 1.5), ht - 0.25)
-            if ww > 0.4 and head - sill > 0.5:
-                w0 = rng.uniform(span[0] + 0.3, span[1] - 0.3 - ww)
-                windows[wall_name].append((w0, w0 + ww, sill, head))
-        _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, doors=windows["east"], color=wc)
-        _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, doors=windows["south"], color=wc)
-        _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, doors=windows["north"], color=wc)
-        frame_col = (235, 235, 235) if rng.random() < 0.6 else (70, 70, 72)
-        for name, (axis, c0, c1) in {"east": ("y", x1, outer[2]), "south": ("x", outer[1], y0),
-                                     "north": ("x", y1, outer[3])}.items():
-            for w0, w1, sill, head in windows[name]:
-                _window_frame(mb, axis, c0, c1, w0, w1, zb + sill, zb + head, frame_col)
-    # stations: bottom floor in front of the stair, the top floor at the arrival, the landings
-    taken = []
-    if design is not None:
-        # (the floor in front of the stair, x < fx0, has the slab above it)
-        def tripod():  # instrument height above the floor
-            return eye + rng.uniform(-0.25, 0.2)
-
-        st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), tripod()])
-        ea = last.end[:2] + d_last * min(1.0, 0.5 * m_end)
-        st_top = np.array([ea[0], ea[1], storey + tripod()])
-        stations += [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + tripod()])
-                                     for l in landings]
-        # walking path up the stair, on the centre line, eye height above the treads
-        path.append(np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]))
-        path.append(st0)
-        for k, f in enumerate(flights):
-            for t in np.linspace(0.0, 1.0, max(2, int(f.run / 0.3) + 1)):
-                p = f.start[:2] + f.direction * (f.run * t - 0.4 * (t == 0))
-                path.append(np.array([p[0], p[1], f.start[2] + f.rise * t + eye]))
-            if k < len(landings):
-                lnd = landings[k]
-                c = np.mean(lnd.outline, axis=0)
-                path.append(np.array([c[0], c[1], lnd.elevation + eye]))
-        path.append(st_top)
-        path.append(np.array([x0 + 0.3, (doors_y[1][0] + doors_y[1][1]) / 2, storey + eye]))
-        # a hand-held depth camera in front of the stair foot, looking down at the lower steps
-        f0 = flights[0]
-        along = f0.run * rng.uniform(0.0, 0.35)
-        look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
-        back = min(rng.uniform(1.0, 2.2), f0.start[0] - x0 - 0.3)
-        camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
-        # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
-        free = (x0 + 0.05, y0 + 0.05, fx0 - 0.3, y1 - 0.05)
-        fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
-              (x0 - 0.1, doors_y[0][0] - 0.6, x0 + 1.2, doors_y[0][1] + 0.6)]
-        fp += [(fx0, fy0, fx1, fy1)]
-        taken += fp
-        if rng.random() < 0.5:
-            _furnish(mb, rng, free, 0.0, storey - mid_t, taken, int(rng.integers(1, 3)))
+        stations, path, camera = _stair_stations(mb, rng, plan, doors_y, storey=storey, mid_t=mid_t, eye=eye)
     else:
-        st0 = np.array([(x0 + x1) / 2 + rng.uniform(-0.5, 0.5), (y0 + y1) / 2 + rng.uniform(-0.5, 0.5), eye])
-        st1 = st0 + [0, 0, storey]
-        stations += [st0, st1]
-        path += [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0,
-                 np.array([x1 - 0.5, (y0 + y1) / 2, eye])]
-        camera = (st0 * [1, 1, 0] + [0, 0, 1.4], np.array([x1, (y0 + y1) / 2, 0.5]))
-        for z, st in ((0.0, st0), (storey, st1)):
-            tk = [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6),
-                  (x0 - 0.1, doors_y[0][0] - 0.8, x0 + 1.2, doors_y[1][1] + 0.8)]
-            _furnish(mb, rng, room, z, storey - slab if z == 0 else upper, tk, int(rng.integers(4, 9)))
-            taken += tk
-    return _Stairwell(mb, room, outer, stair_param, stations, path, camera, tuple(doors_y))
+        stations, path, camera = _room_stations(mb, rng, plan.room, doors_y, storey=storey, upper=upper,
+                                                slab=slab, eye=eye)
+    return _Stairwell(mb, plan.room, outer, plan.stair, stations, path, camera, tuple(doors_y))
 
 
 # ---------------------------------------------------------------------- scene
