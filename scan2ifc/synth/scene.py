@@ -725,6 +725,211 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
 
 
 # ---------------------------------------------------------------------- scene
+@dataclass(frozen=True, eq=False)
+class _Shell:
+    """What the whole building shares: storey heights, slab and wall thickness, colours."""
+
+    storey_height: float | None  # None: the first staircase's design draws it
+    upper: float  # clear height of the top storey
+    wall: float
+    slab: float
+    colors: dict
+
+
+def _building_shell(rng, kinds, *, storey_height, upper_storey_height, wall_thickness, slab_thickness,
+                    stair_kw: dict) -> _Shell:
+    """Draw the building's storey heights, thicknesses and colours (one storey height for
+    the building, climbable by every stair in it)."""
+    if storey_height is None:
+        hi = 3.5 if any(k == "straight" for k in kinds) else 4.5
+        if "riser_counts" in stair_kw or "riser_height" in stair_kw:
+            storey_height = None
+        else:
+            storey_height = float(rng.uniform(sc.STOREY_RANGE[0], hi))
+    upper = upper_storey_height if upper_storey_height is not None else float(rng.uniform(2.5, 3.2))
+    wall = wall_thickness if wall_thickness is not None else float(rng.uniform(0.15, 0.3))
+    slab = slab_thickness if slab_thickness is not None else float(rng.uniform(0.2, 0.3))
+    colors = {
+        "wall": _jitter_color(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 6),
+        "ceiling": _jitter_color(rng, CEILING_COLORS[rng.integers(len(CEILING_COLORS))], 4),
+        "floor": _jitter_color(rng, FLOOR_COLORS[rng.integers(len(FLOOR_COLORS))], 8),
+    }
+    return _Shell(storey_height, upper, wall, slab, colors)
+
+
+def _varied_design(design: sc.StairDesign, kind: str, kw: dict, seed: int, i: int):
+    """The ``variety=True`` style of staircase ``i``, from a random stream of its own;
+    returns the design and its wall gaps."""
+    vr = np.random.default_rng([int(seed), 0xA7E, i])
+    gaps = {s_: (0.0 if vr.random() < 0.3 else float(vr.uniform(0.02, 0.08))) for s_ in ("-y", "+x", "+y")}
+    style = str(vr.choice(["concrete", "stringer", "stone", "wood"], p=[0.45, 0.35, 0.1, 0.1]))
+    open_r = style in ("stringer", "wood") if "open_risers" not in kw else bool(kw["open_risers"])
+    material = {"stringer": "steel"}.get(style, style)
+    if open_r != (material in ("steel", "wood")):
+        material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
+    design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
+    if kind not in ("straight", "two_straight") and vr.random() < 0.3:
+        # the first flight's outer side open (a railing there, the wall 0.4-1.2 m away)
+        gaps["-y" if design.turn == "left" else "+y"] = float(vr.uniform(0.4, 1.2))
+        design = replace(design, open_side=True)
+    return design, gaps
+
+
+def _design_record(design: sc.StairDesign, gaps: dict | None) -> dict:
+    """The scene info's record of a staircase's design."""
+    rec = {name: getattr(design, name) for name in (
+        "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
+        "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material", "open_side")}
+    if gaps is not None:
+        rec["wall_gaps"] = gaps
+    return rec
+
+
+def _stairwells(rng, kinds, shell: _Shell, *, turn, seed: int, variety: bool, p_window: float, p_clutter: float,
+                stair_kw: dict):
+    """Every stairwell of the building; returns (wells, design records, storey height)."""
+    storey_height = shell.storey_height
+    common = dict(upper=shell.upper, slab=shell.slab, wall=shell.wall, colors=shell.colors, windows=p_window,
+                  clutter=p_clutter)
+    designs = []
+    wells = []
+    for i, k in enumerate(kinds):
+        if k == "none":
+            wells.append(_stairwell(rng, None, instance=0, storey=storey_height or 3.0, **common))
+            storey_height = storey_height or 3.0
+            continue
+        kw = dict(stair_kw) if i == 0 else {}
+        design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
+        gaps = None
+        if variety:
+            design, gaps = _varied_design(design, k, kw, seed, i)
+        designs.append(_design_record(design, gaps))
+        storey_height = design.storey_height
+        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, wall_gaps=gaps, **common))
+    return wells, designs, float(storey_height)
+
+
+@dataclass(frozen=True, eq=False)
+class _Corridor:
+    """The corridor along y, west (-x) of stairwell A, and where each stairwell stands."""
+
+    x0: float
+    x1: float
+    ylo: float  # its outer ends
+    yhi: float
+    inner: tuple  # (x0, y0, x1, y1) inside its end walls
+    placements: tuple  # each stairwell's placement in the building frame
+
+    @property
+    def width(self) -> float:
+        return self.x1 - self.x0
+
+
+def _lay_out_corridor(rng, wells, wall: float) -> tuple[_Corridor, float]:
+    """Draw the corridor beside stairwell A (stairwell B mirrored west of it); returns the
+    corridor and its width as drawn."""
+    a = wells[0]
+    cw = float(rng.uniform(2.2, 5.0))
+    cx1 = a.outer[0]
+    cx0 = cx1 - cw
+    placements = [_Placement()]
+    ylo, yhi = a.outer[1], a.outer[3]
+    if len(wells) > 1:
+        b = wells[1]
+        # rotate B by 180 degrees: its -x wall faces +x, onto the corridor's west side
+        ty = (a.outer[1] + a.outer[3]) / 2 + (b.outer[1] + b.outer[3]) / 2 + rng.uniform(-1, 1)
+        pl = _Placement(math.pi, (cx0 + b.outer[0], ty, 0.0))
+        placements.append(pl)
+        bo = pl.points(np.array([[b.outer[0], b.outer[1], 0], [b.outer[2], b.outer[3], 0]]))
+        ylo, yhi = min(ylo, bo[:, 1].min()), max(yhi, bo[:, 1].max())
+    ylo -= rng.uniform(0.5, 3.0)
+    yhi += rng.uniform(0.5, 3.0)
+    inner = (cx0, ylo + wall, cx1, yhi - wall)
+    return _Corridor(cx0, cx1, ylo, yhi, inner, tuple(placements)), cw
+
+
+def _corridor_shell(mb: MeshBuilder, corr: _Corridor, wells, shell: _Shell, storey: float, heights) -> None:
+    """The corridor's slabs and walls (the corridor owns its corner posts; the stairwells own
+    the shared walls)."""
+    wall, slab, upper, colors = shell.wall, shell.slab, shell.upper, shell.colors
+    cx0, cx1, ylo, yhi = corr.x0, corr.x1, corr.ylo, corr.yhi
+    couter = (cx0 - wall, ylo, cx1 + wall, yhi)
+    mb.box((couter[0], couter[1], -slab), (couter[2], couter[3], 0.0), Label.FLOOR, 0, colors["floor"])
+    mb.box((couter[0], couter[1], storey - slab), (couter[2], couter[3], storey), Label.FLOOR, 0, colors["floor"],
+           face_labels=_slab_faces())
+    mb.box((couter[0], couter[1], storey + upper), (couter[2], couter[3], storey + upper + slab), Label.CEILING, 0,
+           colors["ceiling"])
+    a = wells[0]
+    spans = {"east": [(a.outer[1], a.outer[3])], "west": []}
+    if len(wells) > 1:
+        bo = corr.placements[1].points(np.array([[wells[1].outer[0], wells[1].outer[1], 0],
+                                                 [wells[1].outer[2], wells[1].outer[3], 0]]))
+        spans["west"] = [(bo[:, 1].min(), bo[:, 1].max())]
+    for zb, ht in heights:
+        _wall(mb, "x", ylo, ylo + wall, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
+        _wall(mb, "x", yhi - wall, yhi, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
+        for side, (c0, c1) in (("east", (cx1, cx1 + wall)), ("west", (cx0 - wall, cx0))):
+            # the corridor's long walls, except where a stairwell's own wall stands
+            cur = ylo + wall
+            for s0, s1 in sorted(spans[side]):
+                if s0 > cur:
+                    _wall(mb, "y", c0, c1, cur, s0, zb, zb + ht, color=colors["wall"])
+                cur = max(cur, s1)
+            if cur < yhi - wall:
+                _wall(mb, "y", c0, c1, cur, yhi - wall, zb, zb + ht, color=colors["wall"])
+
+
+def _corridor_contents(mb: MeshBuilder, rng, corr: _Corridor, cw: float, wells, storey: float, heights, *,
+                       furniture, columns) -> list:
+    """The corridor's stations (one per storey), columns, lights and furniture, clear of
+    the doors; returns the stations."""
+    cx0, cx1, ylo, yhi, corridor = corr.x0, corr.x1, corr.ylo, corr.yhi, corr.inner
+    ccx = (cx0 + cx1) / 2
+    cst = [np.array([ccx + rng.uniform(-0.3, 0.3) * cw / 2, rng.uniform(ylo + 1.0, yhi - 1.0), 1.5])]
+    cst.append(np.array([ccx, rng.uniform(ylo + 1.0, yhi - 1.0), storey + 1.5]))
+    n_furn = furniture if furniture is not None else int(rng.integers(3, 9))
+    n_cols = columns if columns is not None else int(rng.integers(1, 3))
+    doors = []
+    for w_, pl in zip(wells, corr.placements):
+        for dy0, dy1 in w_.door_y:
+            q = pl.points(np.array([[w_.room[0], dy0, 0], [w_.room[0], dy1, 0]]))
+            doors.append((q[:, 1].min(), q[:, 1].max()))
+    keep_out = [(cx0 - 0.1, d0 - 0.5, cx1 + 0.1, d1 + 0.5) for d0, d1 in doors]
+    col_taken = list(keep_out) + [(s[0] - 0.6, s[1] - 0.6, s[0] + 0.6, s[1] + 0.6) for s in cst]
+    col_color = _jitter_color(rng, COLUMN_COLORS[rng.integers(len(COLUMN_COLORS))], 5)
+    _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
+    for zb, ht in heights:
+        _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
+    for st, (zb, ht) in zip(cst, heights):
+        taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
+        # leave a walkway: furniture only in a band along one long wall of a narrow corridor
+        room = corridor if cw > 3.2 else (cx0, corridor[1], cx0 + 0.9, corridor[3])
+        _furnish(mb, rng, room, zb, ht, taken, n_furn)
+    return cst
+
+
+def _world_views(world: _Placement, corr: _Corridor, wells, cst, storey: float):
+    """The staircases, stations, walking path and camera in world coordinates."""
+    placements = corr.placements
+    stairs, stations = [], []
+    for w_, pl in zip(wells, placements):
+        full = pl.then(world)
+        if w_.stair is not None:
+            stairs.append(transform_stair(w_.stair, full))
+        stations += [full.points(s) for s in w_.stations]
+    stations += [world.points(s) for s in cst]
+    main = wells[0]
+    path = [placements[0].then(world).points(p) for p in main.path]
+    if len(wells) > 1:
+        # along the upper corridor to the second stairwell, then down its stair
+        plb = placements[1].then(world)
+        path.append(world.points(np.array([(corr.x0 + corr.x1) / 2, (corr.ylo + corr.yhi) / 2, storey + 1.5])))
+        path += [plb.points(p) for p in wells[1].path[::-1]]
+    camera = np.vstack([placements[0].then(world).points(main.camera[0]),
+                        placements[0].then(world).points(main.camera[1])])
+    return stairs, stations, path, camera
+
+
 def _resolve_type(rng, stair_type):
     if stair_type == "random":
         options = list(sc.STAIR_KINDS) + ["none"]
@@ -733,7 +938,7 @@ def _resolve_type(rng, stair_type):
     return stair_type
 
 
-def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,  # noqa: C901
+def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,
                 two_stairs: bool = False, offset=None, rotation: float | None = None,
                 second_stair_type: str | None = None, storey_height: float | None = None,
                 upper_storey_height: float | None = None, furniture: int | None = None,
@@ -784,125 +989,19 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     kinds = [kind]
     if two_stairs and kind != "none":
         kinds.append(second_stair_type or str(rng.choice(list(sc.STAIR_KINDS))))
-    # one storey height for the building, climbable by every stair in it
-    if storey_height is None:
-        hi = 3.5 if any(k == "straight" for k in kinds) else 4.5
-        if "riser_counts" in stair_kw or "riser_height" in stair_kw:
-            storey_height = None
-        else:
-            storey_height = float(rng.uniform(sc.STOREY_RANGE[0], hi))
-    upper = upper_storey_height if upper_storey_height is not None else float(rng.uniform(2.5, 3.2))
-    wall = wall_thickness if wall_thickness is not None else float(rng.uniform(0.15, 0.3))
-    slab = slab_thickness if slab_thickness is not None else float(rng.uniform(0.2, 0.3))
-    colors = {
-        "wall": _jitter_color(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 6),
-        "ceiling": _jitter_color(rng, CEILING_COLORS[rng.integers(len(CEILING_COLORS))], 4),
-        "floor": _jitter_color(rng, FLOOR_COLORS[rng.integers(len(FLOOR_COLORS))], 8),
-    }
+    shell = _building_shell(rng, kinds, storey_height=storey_height, upper_storey_height=upper_storey_height,
+                            wall_thickness=wall_thickness, slab_thickness=slab_thickness, stair_kw=stair_kw)
     p_window = 0.5 if windows is None else float(bool(windows))
     p_clutter = 0.3 if clutter is None else float(clutter)
-    designs = []
-    wells = []
-    for i, k in enumerate(kinds):
-        if k == "none":
-            wells.append(_stairwell(rng, None, instance=0, storey=storey_height or 3.0, upper=upper, slab=slab,
-                                    wall=wall, colors=colors, windows=p_window, clutter=p_clutter))
-            storey_height = storey_height or 3.0
-            continue
-        kw = dict(stair_kw) if i == 0 else {}
-        design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
-        gaps = None
-        if variety:
-            vr = np.random.default_rng([int(seed), 0xA7E, i])
-            gaps = {s_: (0.0 if vr.random() < 0.3 else float(vr.uniform(0.02, 0.08))) for s_ in ("-y", "+x", "+y")}
-            style = str(vr.choice(["concrete", "stringer", "stone", "wood"], p=[0.45, 0.35, 0.1, 0.1]))
-            open_r = style in ("stringer", "wood") if "open_risers" not in kw else bool(kw["open_risers"])
-            material = {"stringer": "steel"}.get(style, style)
-            if open_r != (material in ("steel", "wood")):
-                material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
-            design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
-            if k not in ("straight", "two_straight") and vr.random() < 0.3:
-                # the first flight's outer side open (a railing there, the wall 0.4-1.2 m away)
-                gaps["-y" if design.turn == "left" else "+y"] = float(vr.uniform(0.4, 1.2))
-                design = replace(design, open_side=True)
-        designs.append({name: getattr(design, name) for name in (
-            "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
-            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material", "open_side")})
-        if gaps is not None:
-            designs[-1]["wall_gaps"] = gaps
-        storey_height = design.storey_height
-        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, upper=upper, slab=slab,
-                                wall=wall, colors=colors, windows=p_window, clutter=p_clutter, wall_gaps=gaps))
-    storey = float(storey_height)
-
-    # the corridor along y, west (-x) of stairwell A; stairwell B mirrored west of it
-    a = wells[0]
-    cw = float(rng.uniform(2.2, 5.0))
-    cx1 = a.outer[0]
-    cx0 = cx1 - cw
-    placements = [_Placement()]
-    ylo, yhi = a.outer[1], a.outer[3]
-    if len(wells) > 1:
-        b = wells[1]
-        # rotate B by 180 degrees: its -x wall faces +x, onto the corridor's west side
-        ty = (a.outer[1] + a.outer[3]) / 2 + (b.outer[1] + b.outer[3]) / 2 + rng.uniform(-1, 1)
-        pl = _Placement(math.pi, (cx0 + b.outer[0], ty, 0.0))
-        placements.append(pl)
-        bo = pl.points(np.array([[b.outer[0], b.outer[1], 0], [b.outer[2], b.outer[3], 0]]))
-        ylo, yhi = min(ylo, bo[:, 1].min()), max(yhi, bo[:, 1].max())
-    ylo -= rng.uniform(0.5, 3.0)
-    yhi += rng.uniform(0.5, 3.0)
-    corridor = (cx0, ylo + wall, cx1, yhi - wall)  # inner
+    wells, designs, storey = _stairwells(rng, kinds, shell, turn=turn, seed=seed, variety=variety,
+                                         p_window=p_window, p_clutter=p_clutter, stair_kw=stair_kw)
+    corr, cw = _lay_out_corridor(rng, wells, shell.wall)
     mb = MeshBuilder()
-    for w_, pl in zip(wells, placements):
+    for w_, pl in zip(wells, corr.placements):
         _place_mesh(mb, w_.mesh, pl)
-    # corridor slabs and walls (the corridor owns its corner posts; the stairwells own the shared walls)
-    couter = (cx0 - wall, ylo, cx1 + wall, yhi)
-    mb.box((couter[0], couter[1], -slab), (couter[2], couter[3], 0.0), Label.FLOOR, 0, colors["floor"])
-    mb.box((couter[0], couter[1], storey - slab), (couter[2], couter[3], storey), Label.FLOOR, 0, colors["floor"],
-           face_labels=_slab_faces())
-    mb.box((couter[0], couter[1], storey + upper), (couter[2], couter[3], storey + upper + slab), Label.CEILING, 0,
-           colors["ceiling"])
-    heights = ((0.0, storey - slab), (storey, upper))
-    spans = {"east": [(a.outer[1], a.outer[3])], "west": []}
-    if len(wells) > 1:
-        bo = placements[1].points(np.array([[wells[1].outer[0], wells[1].outer[1], 0],
-                                            [wells[1].outer[2], wells[1].outer[3], 0]]))
-        spans["west"] = [(bo[:, 1].min(), bo[:, 1].max())]
-    for zb, ht in heights:
-        _wall(mb, "x", ylo, ylo + wall, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
-        _wall(mb, "x", yhi - wall, yhi, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
-        for side, (c0, c1) in (("east", (cx1, cx1 + wall)), ("west", (cx0 - wall, cx0))):
-            # the corridor's long walls, except where a stairwell's own wall stands
-            cur = ylo + wall
-            for s0, s1 in sorted(spans[side]):
-                if s0 > cur:
-                    _wall(mb, "y", c0, c1, cur, s0, zb, zb + ht, color=colors["wall"])
-                cur = max(cur, s1)
-            if cur < yhi - wall:
-                _wall(mb, "y", c0, c1, cur, yhi - wall, zb, zb + ht, color=colors["wall"])
-    # corridor: stations, furniture, columns
-    ccx = (cx0 + cx1) / 2
-    cst = [np.array([ccx + rng.uniform(-0.3, 0.3) * cw / 2, rng.uniform(ylo + 1.0, yhi - 1.0), 1.5])]
-    cst.append(np.array([ccx, rng.uniform(ylo + 1.0, yhi - 1.0), storey + 1.5]))
-    n_furn = furniture if furniture is not None else int(rng.integers(3, 9))
-    n_cols = columns if columns is not None else int(rng.integers(1, 3))
-    doors = []
-    for w_, pl in zip(wells, placements):
-        for dy0, dy1 in w_.door_y:
-            q = pl.points(np.array([[w_.room[0], dy0, 0], [w_.room[0], dy1, 0]]))
-            doors.append((q[:, 1].min(), q[:, 1].max()))
-    keep_out = [(cx0 - 0.1, d0 - 0.5, cx1 + 0.1, d1 + 0.5) for d0, d1 in doors]
-    col_taken = list(keep_out) + [(s[0] - 0.6, s[1] - 0.6, s[0] + 0.6, s[1] + 0.6) for s in cst]
-    col_color = _jitter_color(rng, COLUMN_COLORS[rng.integers(len(COLUMN_COLORS))], 5)
-    _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
-    for zb, ht in heights:
-        _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
-    for st, (zb, ht) in zip(cst, heights):
-        taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
-        # leave a walkway: furniture only in a band along one long wall of a narrow corridor
-        room = corridor if cw > 3.2 else (cx0, corridor[1], cx0 + 0.9, corridor[3])
-        _furnish(mb, rng, room, zb, ht, taken, n_furn)
+    heights = ((0.0, storey - shell.slab), (storey, shell.upper))
+    _corridor_shell(mb, corr, wells, shell, storey, heights)
+    cst = _corridor_contents(mb, rng, corr, cw, wells, storey, heights, furniture=furniture, columns=columns)
 
     # ------------------------------------------------------------ to the world
     if rotation is None:
@@ -912,23 +1011,8 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     offset = np.asarray(offset, float).reshape(3)
     world = _Placement(float(rotation), offset)
     v, t, lab, ins, col = mb.arrays()
-    vertices = world.points(v)
-    stairs, stations, path = [], [], []
-    for w_, pl in zip(wells, placements):
-        full = pl.then(world)
-        if w_.stair is not None:
-            stairs.append(transform_stair(w_.stair, full))
-        stations += [full.points(s) for s in w_.stations]
-    stations += [world.points(s) for s in cst]
-    main = wells[0]
-    path = [placements[0].then(world).points(p) for p in main.path]
-    if len(wells) > 1:
-        # along the upper corridor to the second stairwell, then down its stair
-        plb = placements[1].then(world)
-        path.append(world.points(np.array([ccx, (ylo + yhi) / 2, storey + 1.5])))
-        path += [plb.points(p) for p in wells[1].path[::-1]]
-    camera = np.vstack([placements[0].then(world).points(main.camera[0]),
-                        placements[0].then(world).points(main.camera[1])])
+    stairs, stations, path, camera = _world_views(world, corr, wells, cst, storey)
+    upper, slab, wall = shell.upper, shell.slab, shell.wall
     info = {
         "stair_type": stair_type,
         "stair_types": kinds,
@@ -944,7 +1028,7 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
         "triangles": int(len(t)),
     }
     return Scene(
-        vertices=vertices,
+        vertices=world.points(v),
         triangles=t,
         triangle_label=lab,
         triangle_instance=ins,
