@@ -22,10 +22,6 @@ MAX_POSITIONAL = 10
 # shrink or go, never grow; a function that is not listed here must stay under the limit.
 LONG_FUNCTIONS: dict[str, int] = {
     "scan2ifc/stairs/instances.py:regrow_instance": 97,
-    # the scene families of issue 24 (rough surveys, elevation maps, foot-of-flight frames) were written
-    # beside this rule, not under it: the next to split
-    "scan2ifc/synth/scanner.py:scan_mesh": 230,
-    "scan2ifc/synth/scene.py:build_scene": 224,
 }
 
 

@@ -302,6 +302,247 @@ def class_colors(triangle_label: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class _Sensor:
+    """One scan's scanner: its model, the settings that override it, and the ray grids."""
+
+    mode: str
+    model: ScannerModel
+    noise: float
+    min_range: float
+    max_range: float
+    p_mixed: float
+    p_out: float
+    reg: float
+    outlier_label: int
+    rotation: np.ndarray | None  # the RGB-D camera's orientation
+    phases: np.ndarray  # the panorama's azimuth phase per station
+
+    def grid(self, step_or_res, k: int):
+        """Ray directions of station ``k``: a pinhole frame (width, height) or a panorama (step)."""
+        if self.mode == "rgbd":
+            w, h = step_or_res
+            return _pinhole_grid(w, h, self.model, self.rotation)
+        return _sphere_grid(step_or_res, self.model, phase=float(self.phases[k]))
+
+
+@dataclass(frozen=True, eq=False)
+class _Surfaces:
+    """Class, instance and colour per triangle, the movers' after the scene's."""
+
+    label: np.ndarray
+    instance: np.ndarray
+    colors: np.ndarray
+    n_static: int  # the scene's triangles; higher ids are the movers'
+    mover_casters: list
+
+
+def _with_movers(movers, origin, triangle_label, triangle_instance, colors, n_static: int) -> _Surfaces:
+    """Number the movers' triangles after the scene's, so labels and colours index one table."""
+    mover_casters = []
+    if movers:
+        ext_lab, ext_ins, ext_col = [triangle_label], [triangle_instance], [colors]
+        base_id = n_static
+        for m in movers:
+            cs = []
+            for pv, pt in m.poses:
+                pt = np.asarray(pt, np.int64)
+                cs.append((_Caster(np.asarray(pv, float) - origin, pt), base_id))
+                ext_lab.append(np.full(len(pt), m.label, triangle_label.dtype))
+                ext_ins.append(np.zeros(len(pt), triangle_instance.dtype))
+                ext_col.append(np.tile(np.asarray(m.color, np.uint8), (len(pt), 1)))
+                base_id += len(pt)
+            mover_casters.append(cs)
+        triangle_label = np.concatenate(ext_lab)
+        triangle_instance = np.concatenate(ext_ins)
+        colors = np.concatenate(ext_col)
+    return _Surfaces(triangle_label, triangle_instance, colors, n_static, mover_casters)
+
+
+def _pose_errors(rng, mode: str, count: int, reg: float) -> np.ndarray:
+    """(count, 4) registration error of each station (dx, dy, dz, rotation about z): independent
+    for TLS (target-based registration), a random walk plus jitter for a mobile scanner (SLAM drift)."""
+    if mode == "mobile":
+        drift = np.cumsum(rng.normal(0.0, reg / 3.0, (count, 4)), axis=0)
+        pose_err = drift + rng.normal(0.0, reg / 2.0, (count, 4))
+    else:
+        pose_err = rng.normal(0.0, reg, (count, 4))
+    pose_err[:, 3] /= 10.0  # radians about z: 2 mm -> 0.01 degrees
+    return pose_err
+
+
+def _ray_density(caster, sensor: _Sensor, local_st, *, n_points, angular_step, resolution):
+    """The angular step (panoramas) or the frame size (RGB-D) that brings ``n_points`` back:
+    a pilot scan measures how many rays come back within the range window. Returns
+    (step, resolution)."""
+    mode, model = sensor.mode, sensor.model
+    fov = math.radians(model.fov_h) * math.radians(model.max_elevation - model.min_elevation) if mode != "rgbd" \
+        else 1.0
+    if n_points is None:
+        if mode == "rgbd" and resolution is None:
+            resolution = (512, 424)
+        return float(angular_step), resolution
+    pilot_rays = 0
+    pilot_hits = 0
+    for k in range(len(local_st)):
+        arg = (64, 43) if mode == "rgbd" else math.sqrt(fov / 4096)
+        d, _ = sensor.grid(arg, k)
+        d = d.reshape(-1, 3)
+        t, _, _ = caster.cast(local_st[k], d)
+        pilot_rays += len(d)
+        pilot_hits += int(np.count_nonzero((t >= sensor.min_range) & (t <= sensor.max_range)))
+    frac = max(pilot_hits / max(pilot_rays, 1), 1e-3)
+    want_rays = n_points / frac * 1.04 + 64
+    if mode != "rgbd":
+        return math.sqrt(len(local_st) * fov / want_rays), resolution
+    if resolution is None:
+        aspect = 512 / 424
+        h = int(round(math.sqrt(want_rays / aspect)))
+        w = int(round(h * aspect))
+        if w * h > 1280 * 1060:
+            log.info("an RGB-D frame holds at most 1280 x 1060 pixels; n_points %d not reached", n_points)
+            w, h = 1280, 1060
+        resolution = (max(w, 8), max(h, 6))
+    return None, resolution
+
+
+def _station_hits(rng, caster, sensor: _Sensor, surf: _Surfaces, movers, k: int, st, step_or_res):
+    """The rays of station ``k`` that came back within the range window, with mixed pixels
+    at depth edges: (t, tri, nrm, d), float64 ranges and directions."""
+    d, wrap = sensor.grid(step_or_res, k)
+    shape = d.shape[:2]
+    d = d.reshape(-1, 3)
+    t, tri, nrm = caster.cast(st, d)
+    if movers:
+        t, tri, nrm = _cast_movers(movers, surf.mover_casters, k, st, d, t, tri, nrm)
+    valid = np.isfinite(t) & (t >= sensor.min_range) & (t <= sensor.max_range)
+    t_img = t.reshape(shape)
+    tri_img = tri.reshape(shape)
+    if sensor.p_mixed > 0:
+        t_m, tri_m, mixed = _mixed_pixels(t_img, tri_img, valid.reshape(shape), d.reshape(*shape, 3),
+                                          nrm.reshape(*shape, 3), wrap, sensor.p_mixed, rng)
+        t, tri = t_m.reshape(-1), tri_m.reshape(-1)
+    keep = np.flatnonzero(valid)
+    return t[keep].astype(np.float64), tri[keep], nrm[keep], d[keep].astype(np.float64)
+
+
+def _noisy_ranges(rng, sensor: _Sensor, t, cos_inc, albedo):
+    """Measured ranges: range noise, and stray returns (multipath, dust, a passer-by) mostly a
+    little in front of or behind the surface, some anywhere along the ray. Returns
+    (ranges, stray mask)."""
+    model, min_range = sensor.model, sensor.min_range
+    # range noise: grows with range (and with r^2 for a depth camera) and at grazing incidence
+    base_noise = max(sensor.noise, model.noise_floor)
+    if sensor.mode == "rgbd":
+        sigma = base_noise + model.range_noise_growth * t ** 2
+    else:
+        sigma = base_noise * (1.0 + model.range_noise_growth * t)
+    # weaker returns (grazing incidence, dark surfaces) range worse
+    sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc)) * np.sqrt(0.6 / albedo)
+    t_noisy = t + rng.normal(0.0, 1.0, len(t)) * sigma
+    stray = rng.random(len(t)) < sensor.p_out
+    n_s = int(stray.sum())
+    near = t[stray] + rng.laplace(0.0, 0.15, n_s)
+    anywhere = rng.uniform(min_range, np.maximum(t[stray], min_range + 1e-3))
+    t_noisy[stray] = np.clip(np.where(rng.random(n_s) < 0.8, near, anywhere), min_range, sensor.max_range)
+    return t_noisy, stray
+
+
+def _registered(local, st, pose_err) -> np.ndarray:
+    """Points of a station as registered into the common frame: off by a small rigid motion."""
+    ca, sa = math.cos(pose_err[3]), math.sin(pose_err[3])
+    rel = local - st
+    rel = np.column_stack([ca * rel[:, 0] - sa * rel[:, 1], sa * rel[:, 0] + ca * rel[:, 1], rel[:, 2]])
+    return st + rel + pose_err[:3]
+
+
+def _scan_station(rng, caster, sensor: _Sensor, surf: _Surfaces, *, movers, gaps, k: int, st, step_or_res,
+                  pose_err, origin) -> dict:
+    """The points of station ``k`` (local frame) and their attributes, outside the gaps."""
+    t, tri, nrm, d = _station_hits(rng, caster, sensor, surf, movers, k, st, step_or_res)
+    cos_inc = np.abs(np.einsum("ij,ij->i", nrm.astype(np.float64), d))
+    cos_inc = np.clip(cos_inc, 0.02, 1.0)
+    base = surf.colors[np.maximum(tri, 0)].astype(np.float32)
+    albedo = 0.15 + 0.75 * _luminance(base)
+    t_noisy, stray = _noisy_ranges(rng, sensor, t, cos_inc, albedo)
+    local = st.astype(np.float64) + d * t_noisy[:, None]
+    if sensor.reg > 0:
+        local = _registered(local, st, pose_err)
+    lab = surf.label[np.maximum(tri, 0)].astype(np.uint8)
+    ins = surf.instance[np.maximum(tri, 0)].astype(np.int32)
+    tri32 = np.where(tri < surf.n_static, tri, -1).astype(np.int32)
+    lab[stray] = sensor.outlier_label
+    ins[stray] = 0
+    tri32[stray] = -1
+    # room light from above: horizontal faces lit evenly, walls a bit darker, a
+    # per-station exposure; the laser's own incidence does not light the photo
+    nz = np.abs(nrm[:, 2])
+    shade = (0.78 + 0.17 * nz) * rng.uniform(0.92, 1.08) * _texture(local)
+    rgb = base * shade[:, None] + rng.normal(0.0, 4.0, (len(t), 3))
+    rgb[stray] = rng.uniform(0, 255, (int(stray.sum()), 3))
+    inten = albedo * (0.2 + 0.8 * cos_inc) / (1.0 + (t / 35.0) ** 2) + rng.normal(0.0, 0.015, len(t))
+    inten[stray] *= 0.3
+    seen = np.ones(len(t), bool)
+    for g in gaps:
+        seen &= ~g.contains(origin + local)
+    return {
+        "xyz": local[seen], "label": lab[seen], "instance": ins[seen],
+        "rgb": np.clip(rgb, 0, 255).astype(np.uint8)[seen],
+        "intensity": np.clip(inten, 0.0, 1.0).astype(np.float32)[seen],
+        "scan_index": np.full(int(seen.sum()), k, np.int32), "triangle": tri32[seen],
+    }
+
+
+def _checked_inputs(vertices, triangles, triangle_label, triangle_instance, stations, *, mode, noise, n_points,
+                    angular_step):
+    """``scan_mesh``'s settings checked and its mesh and stations as arrays."""
+    check_param(mode in MODES, "mode", "scan_mesh", f"one of {MODES}", mode)
+    check_param(noise is not None and noise >= 0, "noise", "scan_mesh", "a float in [0, inf)", noise)
+    check_param(n_points is None or n_points > 0, "n_points", "scan_mesh", "a positive int or None", n_points)
+    check_param(n_points is not None or (angular_step is not None and angular_step > 0), "angular_step",
+                "scan_mesh", "a positive float when n_points is None", angular_step)
+    vertices = np.asarray(vertices, np.float64)
+    triangles = np.asarray(triangles, np.int64)
+    triangle_label = np.asarray(triangle_label)
+    triangle_instance = np.asarray(triangle_instance)
+    stations = np.asarray(stations, np.float64).reshape(-1, 3)
+    check_param(len(stations) > 0, "stations", "scan_mesh", "at least one (3,) position", stations.shape)
+    check_param(len(triangles) > 0, "triangles", "scan_mesh", "a non-empty (t, 3) array", triangles.shape)
+    return vertices, triangles, triangle_label, triangle_instance, stations
+
+
+def _make_sensor(rng, mode: str, stations, vertices, *, look_at, roll, noise, min_range, max_range, mixed_pixels,
+                 outliers, registration_error, outlier_label) -> _Sensor:
+    """The scanner of ``mode`` with the given settings over its model's; draws the RGB-D
+    camera's roll (unless given) and each panorama's phase."""
+    model = SCANNERS[mode]
+    rotation = None
+    if mode == "rgbd":
+        target = (vertices.min(0) + vertices.max(0)) / 2 if look_at is None else np.asarray(look_at, float)
+        r = roll if roll is not None else math.radians(rng.uniform(-8.0, 8.0))
+        rotation = camera_rotation(stations[0], target, r)
+    return _Sensor(
+        mode=mode, model=model, noise=noise,
+        min_range=model.min_range if min_range is None else float(min_range),
+        max_range=model.max_range if max_range is None else float(max_range),
+        p_mixed=model.mixed_pixels if mixed_pixels is None else float(mixed_pixels),
+        p_out=model.outliers if outliers is None else float(outliers),
+        reg=model.registration_error if registration_error is None else float(registration_error),
+        outlier_label=outlier_label, rotation=rotation, phases=rng.uniform(0, 2 * math.pi, len(stations)))
+
+
+def _gathered(rng, parts, n_points):
+    """All stations' points and attributes in one, subsampled to ``n_points`` when more came back."""
+    local = np.concatenate([p["xyz"] for p in parts]) if parts else np.zeros((0, 3))
+    attrs = {name: np.concatenate([p[name] for p in parts])
+             for name in ("label", "instance", "rgb", "intensity", "scan_index", "triangle")}
+    if n_points is not None and len(local) > n_points:
+        pick = np.sort(rng.choice(len(local), n_points, replace=False))
+        local = local[pick]
+        attrs = {k: v[pick] for k, v in attrs.items()}
+    return local, attrs
+
+
 def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, *,
               triangle_color=None, mode: str = "tls", n_points: int | None = 1_000_000,
               angular_step: float | None = None, noise: float = 0.003, max_range: float | None = None,
@@ -353,24 +594,9 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
         int32 (station), ``triangle`` int32 (hit triangle, -1 for outliers).
         ``offset`` is ``origin``.
     """
-    check_param(mode in MODES, "mode", "scan_mesh", f"one of {MODES}", mode)
-    check_param(noise is not None and noise >= 0, "noise", "scan_mesh", "a float in [0, inf)", noise)
-    check_param(n_points is None or n_points > 0, "n_points", "scan_mesh", "a positive int or None", n_points)
-    check_param(n_points is not None or (angular_step is not None and angular_step > 0), "angular_step",
-                "scan_mesh", "a positive float when n_points is None", angular_step)
-    vertices = np.asarray(vertices, np.float64)
-    triangles = np.asarray(triangles, np.int64)
-    triangle_label = np.asarray(triangle_label)
-    triangle_instance = np.asarray(triangle_instance)
-    stations = np.asarray(stations, np.float64).reshape(-1, 3)
-    check_param(len(stations) > 0, "stations", "scan_mesh", "at least one (3,) position", stations.shape)
-    check_param(len(triangles) > 0, "triangles", "scan_mesh", "a non-empty (t, 3) array", triangles.shape)
-    model = SCANNERS[mode]
-    max_range = model.max_range if max_range is None else float(max_range)
-    min_range = model.min_range if min_range is None else float(min_range)
-    p_mixed = model.mixed_pixels if mixed_pixels is None else float(mixed_pixels)
-    p_out = model.outliers if outliers is None else float(outliers)
-    reg = model.registration_error if registration_error is None else float(registration_error)
+    vertices, triangles, triangle_label, triangle_instance, stations = _checked_inputs(
+        vertices, triangles, triangle_label, triangle_instance, stations, mode=mode, noise=noise,
+        n_points=n_points, angular_step=angular_step)
     colors = class_colors(triangle_label) if triangle_color is None else np.asarray(triangle_color, np.uint8)
     origin = _default_origin(vertices) if origin is None else np.asarray(origin, np.float64).reshape(3)
     rng = np.random.default_rng([int(seed), 0x5CA7])
@@ -379,160 +605,21 @@ def scan_mesh(vertices, triangles, triangle_label, triangle_instance, stations, 
     movers = tuple(movers)
     check_param(not movers or mode in ("tls", "rough"), "movers", "scan_mesh", "empty unless mode is tls or rough",
                 len(movers))
-    # movers' triangles are numbered after the scene's, so labels and colours index one table
-    n_static = len(triangles)
-    mover_casters = []
-    if movers:
-        ext_lab, ext_ins, ext_col = [triangle_label], [triangle_instance], [colors]
-        base_id = n_static
-        for m in movers:
-            cs = []
-            for pv, pt in m.poses:
-                pt = np.asarray(pt, np.int64)
-                cs.append((_Caster(np.asarray(pv, float) - origin, pt), base_id))
-                ext_lab.append(np.full(len(pt), m.label, triangle_label.dtype))
-                ext_ins.append(np.zeros(len(pt), triangle_instance.dtype))
-                ext_col.append(np.tile(np.asarray(m.color, np.uint8), (len(pt), 1)))
-                base_id += len(pt)
-            mover_casters.append(cs)
-        triangle_label = np.concatenate(ext_lab)
-        triangle_instance = np.concatenate(ext_ins)
-        colors = np.concatenate(ext_col)
-
+    surf = _with_movers(movers, origin, triangle_label, triangle_instance, colors, len(triangles))
     if mode == "rgbd":
-        stations = stations[:1]
-        local_st = local_st[:1]
-        target = (vertices.min(0) + vertices.max(0)) / 2 if look_at is None else np.asarray(look_at, float)
-        r = roll if roll is not None else math.radians(rng.uniform(-8.0, 8.0))
-        rotation = camera_rotation(stations[0], target, r)
-
-    def grid(step_or_res, k):
-        if mode == "rgbd":
-            w, h = step_or_res
-            return _pinhole_grid(w, h, model, rotation)
-        return _sphere_grid(step_or_res, model, phase=float(phases[k]))
-
-    phases = rng.uniform(0, 2 * math.pi, len(stations))
-    # registration error of each station: independent for TLS (target-based registration),
-    # a random walk plus jitter for a mobile scanner (SLAM drift)
-    if mode == "mobile":
-        drift = np.cumsum(rng.normal(0.0, reg / 3.0, (len(stations), 4)), axis=0)
-        pose_err = drift + rng.normal(0.0, reg / 2.0, (len(stations), 4))
-    else:
-        pose_err = rng.normal(0.0, reg, (len(stations), 4))
-    pose_err[:, 3] /= 10.0  # radians about z: 2 mm -> 0.01 degrees
-    fov = math.radians(model.fov_h) * math.radians(model.max_elevation - model.min_elevation) if mode != "rgbd" \
-        else 1.0
-    # pilot scan: how many rays come back within the range window
-    if n_points is not None:
-        pilot_rays = 0
-        pilot_hits = 0
-        for k in range(len(stations)):
-            arg = (64, 43) if mode == "rgbd" else math.sqrt(fov / 4096)
-            d, _ = grid(arg, k)
-            d = d.reshape(-1, 3)
-            t, _, _ = caster.cast(local_st[k], d)
-            pilot_rays += len(d)
-            pilot_hits += int(np.count_nonzero((t >= min_range) & (t <= max_range)))
-        frac = max(pilot_hits / max(pilot_rays, 1), 1e-3)
-        want_rays = n_points / frac * 1.04 + 64
-        if mode == "rgbd":
-            if resolution is None:
-                aspect = 512 / 424
-                h = int(round(math.sqrt(want_rays / aspect)))
-                w = int(round(h * aspect))
-                if w * h > 1280 * 1060:
-                    log.info("an RGB-D frame holds at most 1280 x 1060 pixels; n_points %d not reached", n_points)
-                    w, h = 1280, 1060
-                resolution = (max(w, 8), max(h, 6))
-            step = None
-        else:
-            step = math.sqrt(len(stations) * fov / want_rays)
-    else:
-        step = float(angular_step)
-        if mode == "rgbd" and resolution is None:
-            resolution = (512, 424)
-
-    xs, labs, insts, rgbs, ints, idx, tris = [], [], [], [], [], [], []
-    for k in progress(range(len(stations)), "scanning", total=len(stations)):
-        d, wrap = grid(resolution if mode == "rgbd" else step, k)
-        shape = d.shape[:2]
-        d = d.reshape(-1, 3)
-        t, tri, nrm = caster.cast(local_st[k], d)
-        if movers:
-            t, tri, nrm = _cast_movers(movers, mover_casters, k, local_st[k], d, t, tri, nrm)
-        valid = np.isfinite(t) & (t >= min_range) & (t <= max_range)
-        t_img = t.reshape(shape)
-        tri_img = tri.reshape(shape)
-        if p_mixed > 0:
-            t_m, tri_m, mixed = _mixed_pixels(t_img, tri_img, valid.reshape(shape), d.reshape(*shape, 3),
-                                              nrm.reshape(*shape, 3), wrap, p_mixed, rng)
-            t, tri = t_m.reshape(-1), tri_m.reshape(-1)
-        keep = np.flatnonzero(valid)
-        t, tri, nrm, d = t[keep].astype(np.float64), tri[keep], nrm[keep], d[keep].astype(np.float64)
-        cos_inc = np.abs(np.einsum("ij,ij->i", nrm.astype(np.float64), d))
-        cos_inc = np.clip(cos_inc, 0.02, 1.0)
-        # range noise: grows with range (and with r^2 for a depth camera) and at grazing incidence
-        base_noise = max(noise, model.noise_floor)
-        if mode == "rgbd":
-            sigma = base_noise + model.range_noise_growth * t ** 2
-        else:
-            sigma = base_noise * (1.0 + model.range_noise_growth * t)
-        # weaker returns (grazing incidence, dark surfaces) range worse
-        base = colors[np.maximum(tri, 0)].astype(np.float32)
-        albedo = 0.15 + 0.75 * _luminance(base)
-        sigma = sigma * (1.0 + 0.5 * (1.0 - cos_inc)) * np.sqrt(0.6 / albedo)
-        t_noisy = t + rng.normal(0.0, 1.0, len(t)) * sigma
-        # stray returns (multipath, dust, a passer-by): mostly a little in front of or
-        # behind the surface, some anywhere along the ray
-        stray = rng.random(len(t)) < p_out
-        n_s = int(stray.sum())
-        near = t[stray] + rng.laplace(0.0, 0.15, n_s)
-        anywhere = rng.uniform(min_range, np.maximum(t[stray], min_range + 1e-3))
-        t_noisy[stray] = np.clip(np.where(rng.random(n_s) < 0.8, near, anywhere), min_range, max_range)
-        local = local_st[k].astype(np.float64) + d * t_noisy[:, None]
-        if reg > 0:
-            # registration of this station into the common frame is off by a small rigid motion
-            ca, sa = math.cos(pose_err[k, 3]), math.sin(pose_err[k, 3])
-            rel = local - local_st[k]
-            rel = np.column_stack([ca * rel[:, 0] - sa * rel[:, 1], sa * rel[:, 0] + ca * rel[:, 1], rel[:, 2]])
-            local = local_st[k] + rel + pose_err[k, :3]
-        lab = triangle_label[np.maximum(tri, 0)].astype(np.uint8)
-        ins = triangle_instance[np.maximum(tri, 0)].astype(np.int32)
-        tri32 = np.where(tri < n_static, tri, -1).astype(np.int32)
-        lab[stray] = outlier_label
-        ins[stray] = 0
-        tri32[stray] = -1
-        # room light from above: horizontal faces lit evenly, walls a bit darker, a
-        # per-station exposure; the laser's own incidence does not light the photo
-        nz = np.abs(nrm[:, 2])
-        shade = (0.78 + 0.17 * nz) * rng.uniform(0.92, 1.08) * _texture(local)
-        rgb = base * shade[:, None] + rng.normal(0.0, 4.0, (len(t), 3))
-        rgb[stray] = rng.uniform(0, 255, (int(stray.sum()), 3))
-        inten = albedo * (0.2 + 0.8 * cos_inc) / (1.0 + (t / 35.0) ** 2) + rng.normal(0.0, 0.015, len(t))
-        inten[stray] *= 0.3
-        seen = np.ones(len(t), bool)
-        for g in gaps:
-            seen &= ~g.contains(origin + local)
-        xs.append(local[seen])
-        labs.append(lab[seen])
-        insts.append(ins[seen])
-        rgbs.append(np.clip(rgb, 0, 255).astype(np.uint8)[seen])
-        ints.append(np.clip(inten, 0.0, 1.0).astype(np.float32)[seen])
-        idx.append(np.full(int(seen.sum()), k, np.int32))
-        tris.append(tri32[seen])
-    local = np.concatenate(xs) if xs else np.zeros((0, 3))
-    attrs = {
-        "label": np.concatenate(labs), "instance": np.concatenate(insts), "rgb": np.concatenate(rgbs),
-        "intensity": np.concatenate(ints), "scan_index": np.concatenate(idx), "triangle": np.concatenate(tris),
-    }
-    if n_points is not None and len(local) > n_points:
-        pick = np.sort(rng.choice(len(local), n_points, replace=False))
-        local = local[pick]
-        attrs = {k: v[pick] for k, v in attrs.items()}
+        stations, local_st = stations[:1], local_st[:1]
+    sensor = _make_sensor(rng, mode, stations, vertices, look_at=look_at, roll=roll, noise=noise,
+                          min_range=min_range, max_range=max_range, mixed_pixels=mixed_pixels, outliers=outliers,
+                          registration_error=registration_error, outlier_label=outlier_label)
+    pose_err = _pose_errors(rng, mode, len(stations), sensor.reg)
+    step, resolution = _ray_density(caster, sensor, local_st, n_points=n_points, angular_step=angular_step,
+                                    resolution=resolution)
+    parts = [_scan_station(rng, caster, sensor, surf, movers=movers, gaps=gaps, k=k, st=local_st[k],
+                           step_or_res=resolution if mode == "rgbd" else step, pose_err=pose_err[k], origin=origin)
+             for k in progress(range(len(stations)), "scanning", total=len(stations))]
+    local, attrs = _gathered(rng, parts, n_points)
     log.info("scanned %d points from %d stations (%s)", len(local), len(stations), mode)
     return PointCloud(origin + local, attrs, offset=origin, source=source)
-
 
 def stations_around(vertices, *, count: int = 4, height: float = 1.5, distance: float = 1.0,
                     levels=None) -> np.ndarray:

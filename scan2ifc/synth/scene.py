@@ -930,6 +930,47 @@ def _world_views(world: _Placement, corr: _Corridor, wells, cst, storey: float):
     return stairs, stations, path, camera
 
 
+def _placed_scene(rng, mb: MeshBuilder, corr: _Corridor, cw: float, wells, cst, shell: _Shell, storey: float, *,
+                  rotation, offset, info: dict, designs) -> Scene:
+    """The building placed in the world (rotation and offset drawn unless given), as a :class:`Scene`."""
+    if rotation is None:
+        rotation = float(rng.uniform(0.0, 2 * math.pi))
+    if offset is None:
+        offset = (float(rng.uniform(1e3, 5e5)), float(rng.uniform(1e3, 5e5)), float(rng.uniform(-20.0, 50.0)))
+    offset = np.asarray(offset, float).reshape(3)
+    world = _Placement(float(rotation), offset)
+    v, t, lab, ins, col = mb.arrays()
+    stairs, stations, path, camera = _world_views(world, corr, wells, cst, storey)
+    upper, slab, wall = shell.upper, shell.slab, shell.wall
+    info = {
+        **info,
+        "offset": [float(x) for x in offset],
+        "rotation": float(rotation),
+        "storey_elevations": [float(offset[2]), float(offset[2] + storey), float(offset[2] + storey + upper)],
+        "storey_height": storey,
+        "upper_storey_height": float(upper),
+        "slab_thickness": float(slab),
+        "wall_thickness": float(wall),
+        "corridor_width": cw,
+        "designs": designs,
+        "triangles": int(len(t)),
+    }
+    return Scene(
+        vertices=world.points(v),
+        triangles=t,
+        triangle_label=lab,
+        triangle_instance=ins,
+        triangle_color=col,
+        stairs=tuple(stairs),
+        origin=offset.copy(),
+        rotation=float(rotation),
+        stations=np.asarray(stations, float).reshape(-1, 3),
+        walk_path=np.asarray(path, float).reshape(-1, 3),
+        camera=camera,
+        info=info,
+    )
+
+
 def _resolve_type(rng, stair_type):
     if stair_type == "random":
         options = list(sc.STAIR_KINDS) + ["none"]
@@ -1003,41 +1044,5 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     _corridor_shell(mb, corr, wells, shell, storey, heights)
     cst = _corridor_contents(mb, rng, corr, cw, wells, storey, heights, furniture=furniture, columns=columns)
 
-    # ------------------------------------------------------------ to the world
-    if rotation is None:
-        rotation = float(rng.uniform(0.0, 2 * math.pi))
-    if offset is None:
-        offset = (float(rng.uniform(1e3, 5e5)), float(rng.uniform(1e3, 5e5)), float(rng.uniform(-20.0, 50.0)))
-    offset = np.asarray(offset, float).reshape(3)
-    world = _Placement(float(rotation), offset)
-    v, t, lab, ins, col = mb.arrays()
-    stairs, stations, path, camera = _world_views(world, corr, wells, cst, storey)
-    upper, slab, wall = shell.upper, shell.slab, shell.wall
-    info = {
-        "stair_type": stair_type,
-        "stair_types": kinds,
-        "offset": [float(x) for x in offset],
-        "rotation": float(rotation),
-        "storey_elevations": [float(offset[2]), float(offset[2] + storey), float(offset[2] + storey + upper)],
-        "storey_height": storey,
-        "upper_storey_height": float(upper),
-        "slab_thickness": float(slab),
-        "wall_thickness": float(wall),
-        "corridor_width": cw,
-        "designs": designs,
-        "triangles": int(len(t)),
-    }
-    return Scene(
-        vertices=world.points(v),
-        triangles=t,
-        triangle_label=lab,
-        triangle_instance=ins,
-        triangle_color=col,
-        stairs=tuple(stairs),
-        origin=offset.copy(),
-        rotation=float(rotation),
-        stations=np.asarray(stations, float).reshape(-1, 3),
-        walk_path=np.asarray(path, float).reshape(-1, 3),
-        camera=camera,
-        info=info,
-    )
+    return _placed_scene(rng, mb, corr, cw, wells, cst, shell, storey, rotation=rotation, offset=offset,
+                         info=dict(stair_type=stair_type, stair_types=kinds), designs=designs)
