@@ -481,6 +481,221 @@ class _Stairwell:
     door_y: tuple  # door (y0, y1) in the -x wall, per storey
 
 
+@dataclass(frozen=True, eq=False)
+class _WellPlan:
+    """Where a staircase stands in its stairwell (stair frame): the room around it, the
+    opening it leaves in the slab above and the strip it arrives on. A plain room has no
+    staircase: ``stair`` and ``arrival`` are None and the lists empty."""
+
+    room: tuple  # inner (x0, y0, x1, y1)
+    stair: StairParameters | None
+    flights: list
+    landings: list
+    hole: list  # the slab opening, as rectangles
+    keep: list  # rectangles of slab kept inside the opening
+    arrival: tuple | None  # the slab strip the last flight arrives on
+    arrival_side: str | None  # the room's side the last flight heads to
+    footprint: tuple  # the staircase's (x0, y0, x1, y1)
+    end_clearance: float  # the floor beyond the last flight
+
+
+def _stair_in_well(mb: MeshBuilder, rng, design: sc.StairDesign, *, instance: int, clutter: float,
+                   wall_gaps: dict | None) -> _WellPlan:
+    """Build the staircase into ``mb`` and draw the room around it."""
+    stair_mb = MeshBuilder()
+    flights, landings = sc.build_staircase(stair_mb, design, instance=instance, rng=rng, bottom_depth=0.0)
+    fx0, fy0, fx1, fy1 = sc.footprint(flights, landings)
+    last = flights[-1]
+    d_last = last.direction
+    m_start = rng.uniform(1.3, 2.6)
+    m_end = rng.uniform(1.3, 2.6)
+    clear = {s: rng.uniform(0.01, 0.06) for s in ("-x", "+x", "-y", "+y")}
+    clear.update(wall_gaps or {})
+    clear["-x"] = m_start
+    side = {(1, 0): "+x", (-1, 0): "-x", (0, 1): "+y", (0, -1): "-y"}[tuple(int(round(v)) for v in d_last)]
+    clear[side] = max(clear[side], m_end)
+    if design.stair_type in ("straight", "two_straight"):
+        clear["-y"] = max(clear["-y"], rng.uniform(0.3, 1.6))  # open side, with the railing
+    room = (fx0 - clear["-x"], fy0 - clear["-y"], fx1 + clear["+x"], fy1 + clear["+y"])
+    # hole in the slab above: the footprint, except the strip the last flight arrives on
+    e = last.end
+    n = last.left
+    hw = last.width / 2
+    beyond = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * 50 - n * hw, e[:2] + d_last * 50 + n * hw])
+    strip = (max(beyond[:, 0].min(), fx0), max(beyond[:, 1].min(), fy0), min(beyond[:, 0].max(), fx1),
+             min(beyond[:, 1].max(), fy1))
+    arrival_depth = 0.3
+    arr = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * arrival_depth - n * hw,
+                    e[:2] + d_last * arrival_depth + n * hw])
+    arrival = (arr[:, 0].min(), arr[:, 1].min(), arr[:, 0].max(), arr[:, 1].max())
+    hole = (fx0, fy0, fx1, fy1)
+    # the part of the strip inside the footprint is slab again
+    hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
+    stair_param = sc.parameters(design, flights, landings, name=f"stair {instance}")
+    _place_mesh(mb, stair_mb, _Placement())
+    for l in landings:
+        if rng.random() < clutter:
+            _landing_clutter(mb, rng, l, flights)
+    return _WellPlan(room, stair_param, flights, landings, hole_minus, [arrival], arrival, side,
+                     (fx0, fy0, fx1, fy1), m_end)
+
+
+def _plain_room(rng, room_size) -> _WellPlan:
+    """A room without a staircase (the ``none`` stair type), its door wall on x = 0."""
+    w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
+    return _WellPlan((-w, -d / 2, 0.0, d / 2), None, [], [], [], [], None, None, (0.0, 0.0, 0.0, 0.0), 0.0)
+
+
+def _well_slabs(mb: MeshBuilder, rng, design, plan: _WellPlan, outer, *, instance: int, storey: float,
+                upper: float, slab: float, mid_t: float, colors: dict) -> None:
+    """The bottom floor, the slab between the storeys (with the stair opening and its
+    guard rails) and the top ceiling."""
+    fc = colors["floor"]
+    mb.box((outer[0], outer[1], -slab), (outer[2], outer[3], 0.0), Label.FLOOR, 0, fc)
+    zt = storey
+    for r in _rect_cells(outer, plan.hole, plan.keep):
+        mb.box((r[0], r[1], zt - mid_t), (r[2], r[3], zt), Label.FLOOR, 0, fc, face_labels=_slab_faces())
+    arrival = plan.arrival
+    if arrival is not None:
+        # the slab edge the last flight arrives at is the flight's top riser
+        faces = _slab_faces()
+        key = {"+x": "side30", "-x": "side12", "+y": "side01", "-y": "side23"}[plan.arrival_side]
+        faces[key] = Label.STAIR
+        mb.box((arrival[0], arrival[1], zt - mid_t), (arrival[2], arrival[3], zt), Label.FLOOR, 0, fc,
+               face_labels=faces, face_instances={key: instance})
+    if design is not None:
+        _guard_rails(mb, rng, plan.hole, arrival, plan.room, zt, instance, design.handrail_height, design.balusters)
+    top = storey + upper
+    mb.box((outer[0], outer[1], top), (outer[2], outer[3], top + slab), Label.CEILING, 0, colors["ceiling"])
+
+
+def _corridor_door(mb: MeshBuilder, rng, room, outer, zb: float, ht: float, door_w: float, color) -> float:
+    """The -x wall of one storey with its door into the corridor (the leaf mostly there,
+    open); returns the door's low y."""
+    x0, y0, x1, y1 = room
+    lo, hi = y0 + 0.2, y1 - 0.2 - door_w
+    dy = rng.uniform(lo, hi) if hi > lo else (y0 + y1) / 2 - door_w / 2
+    dh = min(rng.uniform(2.0, 2.2), ht - 0.1)
+    _wall(mb, "y", outer[0], x0, outer[1], outer[3], zb, zb + ht, doors=[(dy, dy + door_w, dh)], color=color)
+    if rng.random() < 0.75:
+        # the door leaf, open into the corridor
+        ang = math.radians(rng.uniform(25.0, 110.0))
+        hinge_at_low = rng.random() < 0.5
+        hinge = (outer[0], dy) if hinge_at_low else (outer[0], dy + door_w)
+        closed = np.array([0.0, 1.0 if hinge_at_low else -1.0])
+        opened = np.array([-math.sin(ang), closed[1] * math.cos(ang)])
+        _door_leaf(mb, hinge, closed, opened, door_w - 0.02, zb + 0.01, dh - 0.02,
+                   _jitter_color(rng, (150, 120, 90) if rng.random() < 0.5 else (200, 200, 200), 10))
+    return dy
+
+
+def _outer_walls(mb: MeshBuilder, rng, room, outer, zb: float, ht: float, p_window: float, color) -> None:
+    """The east, south and north walls of one storey, sometimes with a window (the laser
+    goes through the glass)."""
+    x0, y0, x1, y1 = room
+    windows = {"east": [], "south": [], "north": []}
+    if rng.random() < p_window:
+        wall_name = str(rng.choice(list(windows)))
+        span = (y0, y1) if wall_name == "east" else (x0, x1)
+        ww = min(rng.uniform(0.8, 1.6), span[1] - span[0] - 0.6)
+        sill = rng.uniform(0.8, 1.0)
+        head = min(sill + rng.uniform(1.0, 1.5), ht - 0.25)
+        if ww > 0.4 and head - sill > 0.5:
+            w0 = rng.uniform(span[0] + 0.3, span[1] - 0.3 - ww)
+            windows[wall_name].append((w0, w0 + ww, sill, head))
+    _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, doors=windows["east"], color=color)
+    _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, doors=windows["south"], color=color)
+    _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, doors=windows["north"], color=color)
+    frame_col = (235, 235, 235) if rng.random() < 0.6 else (70, 70, 72)
+    for name, (axis, c0, c1) in {"east": ("y", x1, outer[2]), "south": ("x", outer[1], y0),
+                                 "north": ("x", y1, outer[3])}.items():
+        for w0, w1, sill, head in windows[name]:
+            _window_frame(mb, axis, c0, c1, w0, w1, zb + sill, zb + head, frame_col)
+
+
+def _well_storeys(mb: MeshBuilder, rng, plan: _WellPlan, outer, *, has_stair: bool, storey: float,
+                  upper: float, mid_t: float, p_window: float, color) -> list:
+    """Walls, doors, windows and ceiling lights of both storeys; returns each door's (y0, y1)."""
+    x0, y0, x1, y1 = plan.room
+    door_w = rng.uniform(0.9, 1.3)
+    doors_y = []
+    for zb, ht in ((0.0, storey - mid_t), (storey, upper)):
+        dy = _corridor_door(mb, rng, plan.room, outer, zb, ht, door_w, color)
+        doors_y.append((dy, dy + door_w))
+        # ceiling lights of this storey, outside the stair opening
+        z_ceil = storey - mid_t if zb == 0.0 else storey + upper
+        # (below the slab with the stair opening only over the floor in front of the stair)
+        lamp_room = (x0, y0, plan.footprint[0], y1) if zb == 0.0 and has_stair else (x0, y0, x1, y1)
+        _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
+        _outer_walls(mb, rng, plan.room, outer, zb, ht, p_window, color)
+    return doors_y
+
+
+def _stair_stations(mb: MeshBuilder, rng, plan: _WellPlan, doors_y, *, storey: float, mid_t: float, eye: float):
+    """Stations (bottom floor in front of the stair, the top floor at the arrival, the
+    landings), the walking path up the stair and the depth camera of a stairwell; and
+    sometimes furniture near the stair foot. Returns (stations, path, camera)."""
+    x0, y0, x1, y1 = plan.room
+    fx0, fy0, fx1, fy1 = plan.footprint
+    flights, landings = plan.flights, plan.landings
+    last = flights[-1]
+    d_last = last.direction
+    taken = []
+
+    # (the floor in front of the stair, x < fx0, has the slab above it)
+    def tripod():  # instrument height above the floor
+        return eye + rng.uniform(-0.25, 0.2)
+
+    st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), tripod()])
+    ea = last.end[:2] + d_last * min(1.0, 0.5 * plan.end_clearance)
+    st_top = np.array([ea[0], ea[1], storey + tripod()])
+    stations = [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + tripod()]) for l in landings]
+    # walking path up the stair, on the centre line, eye height above the treads
+    path = [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0]
+    for k, f in enumerate(flights):
+        for t in np.linspace(0.0, 1.0, max(2, int(f.run / 0.3) + 1)):
+            p = f.start[:2] + f.direction * (f.run * t - 0.4 * (t == 0))
+            path.append(np.array([p[0], p[1], f.start[2] + f.rise * t + eye]))
+        if k < len(landings):
+            lnd = landings[k]
+            c = np.mean(lnd.outline, axis=0)
+            path.append(np.array([c[0], c[1], lnd.elevation + eye]))
+    path.append(st_top)
+    path.append(np.array([x0 + 0.3, (doors_y[1][0] + doors_y[1][1]) / 2, storey + eye]))
+    # a hand-held depth camera in front of the stair foot, looking down at the lower steps
+    f0 = flights[0]
+    along = f0.run * rng.uniform(0.0, 0.35)
+    look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
+    back = min(rng.uniform(1.0, 2.2), f0.start[0] - x0 - 0.3)
+    camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
+    # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
+    free = (x0 + 0.05, y0 + 0.05, fx0 - 0.3, y1 - 0.05)
+    fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
+          (x0 - 0.1, doors_y[0][0] - 0.6, x0 + 1.2, doors_y[0][1] + 0.6)]
+    fp += [(fx0, fy0, fx1, fy1)]
+    taken += fp
+    if rng.random() < 0.5:
+        _furnish(mb, rng, free, 0.0, storey - mid_t, taken, int(rng.integers(1, 3)))
+    return stations, path, camera
+
+
+def _room_stations(mb: MeshBuilder, rng, room, doors_y, *, storey: float, upper: float, slab: float, eye: float):
+    """A station per storey in the middle of a plain room, a walk in, the camera, and the
+    room's furniture. Returns (stations, path, camera)."""
+    x0, y0, x1, y1 = room
+    st0 = np.array([(x0 + x1) / 2 + rng.uniform(-0.5, 0.5), (y0 + y1) / 2 + rng.uniform(-0.5, 0.5), eye])
+    st1 = st0 + [0, 0, storey]
+    stations = [st0, st1]
+    path = [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0,
+            np.array([x1 - 0.5, (y0 + y1) / 2, eye])]
+    camera = (st0 * [1, 1, 0] + [0, 0, 1.4], np.array([x1, (y0 + y1) / 2, 0.5]))
+    for z, st in ((0.0, st0), (storey, st1)):
+        tk = [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6),
+              (x0 - 0.1, doors_y[0][0] - 0.8, x0 + 1.2, doors_y[1][1] + 0.8)]
+        _furnish(mb, rng, room, z, storey - slab if z == 0 else upper, tk, int(rng.integers(4, 9)))
+    return stations, path, camera
+
+
 def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: float, upper: float,
                slab: float, wall: float, colors: dict, room_size=None, windows: float = 0.5,
                clutter: float = 0.3, wall_gaps: dict | None = None) -> _Stairwell:
@@ -489,168 +704,273 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
     between the staircase and each wall ('-y', '+x', '+y'; default 1-6 cm)."""
     p_window = float(windows)
     mb = MeshBuilder()
-    stations, path = [], []
     eye = 1.5
     if design is not None:
-        stair_mb = MeshBuilder()
-        flights, landings = sc.build_staircase(stair_mb, design, instance=instance, rng=rng, bottom_depth=0.0)
-        fx0, fy0, fx1, fy1 = sc.footprint(flights, landings)
-        last = flights[-1]
-        d_last = last.direction
-        m_start = rng.uniform(1.3, 2.6)
-        m_end = rng.uniform(1.3, 2.6)
-        clear = {s: rng.uniform(0.01, 0.06) for s in ("-x", "+x", "-y", "+y")}
-        clear.update(wall_gaps or {})
-        clear["-x"] = m_start
-        side = {(1, 0): "+x", (-1, 0): "-x", (0, 1): "+y", (0, -1): "-y"}[tuple(int(round(v)) for v in d_last)]
-        clear[side] = max(clear[side], m_end)
-        if design.stair_type in ("straight", "two_straight"):
-            clear["-y"] = max(clear["-y"], rng.uniform(0.3, 1.6))  # open side, with the railing
-        room = (fx0 - clear["-x"], fy0 - clear["-y"], fx1 + clear["+x"], fy1 + clear["+y"])
-        # hole in the slab above: the footprint, except the strip the last flight arrives on
-        e = last.end
-        n = last.left
-        hw = last.width / 2
-        beyond = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * 50 - n * hw, e[:2] + d_last * 50 + n * hw])
-        strip = (max(beyond[:, 0].min(), fx0), max(beyond[:, 1].min(), fy0), min(beyond[:, 0].max(), fx1),
-                 min(beyond[:, 1].max(), fy1))
-        arrival_depth = 0.3
-        arr = np.array([e[:2] - n * hw, e[:2] + n * hw, e[:2] + d_last * arrival_depth - n * hw,
-                        e[:2] + d_last * arrival_depth + n * hw])
-        arrival = (arr[:, 0].min(), arr[:, 1].min(), arr[:, 0].max(), arr[:, 1].max())
-        hole = (fx0, fy0, fx1, fy1)
-        keep = [arrival]
-        # the part of the strip inside the footprint is slab again
-        hole_minus = _rect_cells(hole, [strip]) if strip[2] - strip[0] > 1e-6 and strip[3] - strip[1] > 1e-6 else [hole]
-        stair_param = sc.parameters(design, flights, landings, name=f"stair {instance}")
-        _place_mesh(mb, stair_mb, _Placement())
-        for l in landings:
-            if rng.random() < clutter:
-                _landing_clutter(mb, rng, l, flights)
+        plan = _stair_in_well(mb, rng, design, instance=instance, clutter=clutter, wall_gaps=wall_gaps)
     else:
-        w, d = room_size if room_size is not None else (rng.uniform(4.0, 8.0), rng.uniform(3.0, 6.0))
-        room = (-w, -d / 2, 0.0, d / 2)
-        hole_minus, keep, arrival = [], [], None
-        fx0 = 0.0
-        stair_param = None
-        flights, landings = [], []
-    x0, y0, x1, y1 = room
+        plan = _plain_room(rng, room_size)
+    x0, y0, x1, y1 = plan.room
     outer = (x0 - wall, y0 - wall, x1 + wall, y1 + wall)
-    wc, cc, fc = colors["wall"], colors["ceiling"], colors["floor"]
-    # slabs: bottom floor, the slab between the storeys, the top ceiling
-    mb.box((outer[0], outer[1], -slab), (outer[2], outer[3], 0.0), Label.FLOOR, 0, fc)
-    zt = storey
     mid_t = design.landing_thickness if design is not None else slab
-    for r in _rect_cells(outer, hole_minus, keep):
-        mb.box((r[0], r[1], zt - mid_t), (r[2], r[3], zt), Label.FLOOR, 0, fc, face_labels=_slab_faces())
-    if arrival is not None:
-        # the slab edge the last flight arrives at is the flight's top riser
-        faces = _slab_faces()
-        key = {"+x": "side30", "-x": "side12", "+y": "side01", "-y": "side23"}[side]
-        faces[key] = Label.STAIR
-        mb.box((arrival[0], arrival[1], zt - mid_t), (arrival[2], arrival[3], zt), Label.FLOOR, 0, fc,
-               face_labels=faces, face_instances={key: instance})
+    _well_slabs(mb, rng, design, plan, outer, instance=instance, storey=storey, upper=upper, slab=slab,
+                mid_t=mid_t, colors=colors)
+    doors_y = _well_storeys(mb, rng, plan, outer, has_stair=design is not None, storey=storey, upper=upper,
+                            mid_t=mid_t, p_window=p_window, color=colors["wall"])
     if design is not None:
-        _guard_rails(mb, rng, hole_minus, arrival, room, zt, instance, design.handrail_height, design.balusters)
-    top = storey + upper
-    mb.box((outer[0], outer[1], top), (outer[2], outer[3], top + slab), Label.CEILING, 0, cc)
-    # walls with a door into the corridor (the -x wall) on each storey
-    door_w = rng.uniform(0.9, 1.3)
-    doors_y = []
-    for zb, ht in ((0.0, storey - mid_t), (storey, upper)):
-        lo, hi = y0 + 0.2, y1 - 0.2 - door_w
-        dy = rng.uniform(lo, hi) if hi > lo else (y0 + y1) / 2 - door_w / 2
-        dh = min(rng.uniform(2.0, 2.2), ht - 0.1)
-        doors_y.append((dy, dy + door_w))
-        _wall(mb, "y", outer[0], x0, outer[1], outer[3], zb, zb + ht, doors=[(dy, dy + door_w, dh)], color=wc)
-        if rng.random() < 0.75:
-            # the door leaf, open into the corridor
-            ang = math.radians(rng.uniform(25.0, 110.0))
-            hinge_at_low = rng.random() < 0.5
-            hinge = (outer[0], dy) if hinge_at_low else (outer[0], dy + door_w)
-            closed = np.array([0.0, 1.0 if hinge_at_low else -1.0])
-            opened = np.array([-math.sin(ang), closed[1] * math.cos(ang)])
-            _door_leaf(mb, hinge, closed, opened, door_w - 0.02, zb + 0.01, dh - 0.02,
-                       _jitter_color(rng, (150, 120, 90) if rng.random() < 0.5 else (200, 200, 200), 10))
-        # ceiling lights of this storey, outside the stair opening
-        z_ceil = storey - mid_t if zb == 0.0 else storey + upper
-        # (below the slab with the stair opening only over the floor in front of the stair)
-        lamp_room = (x0, y0, fx0, y1) if zb == 0.0 and design is not None else (x0, y0, x1, y1)
-        _lamps(mb, rng, lamp_room, z_ceil, int(rng.integers(1, 4)))
-        # the outer walls, sometimes with a window (the laser goes through the glass)
-        windows = {"east": [], "south": [], "north": []}
-        if rng.random() < p_window:
-            wall_name = str(rng.choice(list(windows)))
-            span = (y0, y1) if wall_name == "east" else (x0, x1)
-            ww = min(rng.uniform(0.8, 1.6), span[1] - span[0] - 0.6)
-            sill = rng.uniform(0.8, 1.0)
-            head = min(sill + rng.uniform(1.0, 1.5), ht - 0.25)
-            if ww > 0.4 and head - sill > 0.5:
-                w0 = rng.uniform(span[0] + 0.3, span[1] - 0.3 - ww)
-                windows[wall_name].append((w0, w0 + ww, sill, head))
-        _wall(mb, "y", x1, outer[2], outer[1], outer[3], zb, zb + ht, doors=windows["east"], color=wc)
-        _wall(mb, "x", outer[1], y0, x0, x1, zb, zb + ht, doors=windows["south"], color=wc)
-        _wall(mb, "x", y1, outer[3], x0, x1, zb, zb + ht, doors=windows["north"], color=wc)
-        frame_col = (235, 235, 235) if rng.random() < 0.6 else (70, 70, 72)
-        for name, (axis, c0, c1) in {"east": ("y", x1, outer[2]), "south": ("x", outer[1], y0),
-                                     "north": ("x", y1, outer[3])}.items():
-            for w0, w1, sill, head in windows[name]:
-                _window_frame(mb, axis, c0, c1, w0, w1, zb + sill, zb + head, frame_col)
-    # stations: bottom floor in front of the stair, the top floor at the arrival, the landings
-    taken = []
-    if design is not None:
-        # (the floor in front of the stair, x < fx0, has the slab above it)
-        def tripod():  # instrument height above the floor
-            return eye + rng.uniform(-0.25, 0.2)
-
-        st0 = np.array([x0 + (fx0 - x0) * rng.uniform(0.35, 0.65), rng.uniform(y0 + 0.4, y1 - 0.4), tripod()])
-        ea = last.end[:2] + d_last * min(1.0, 0.5 * m_end)
-        st_top = np.array([ea[0], ea[1], storey + tripod()])
-        stations += [st0, st_top] + [np.array([*np.mean(l.outline, axis=0), l.elevation + tripod()])
-                                     for l in landings]
-        # walking path up the stair, on the centre line, eye height above the treads
-        path.append(np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]))
-        path.append(st0)
-        for k, f in enumerate(flights):
-            for t in np.linspace(0.0, 1.0, max(2, int(f.run / 0.3) + 1)):
-                p = f.start[:2] + f.direction * (f.run * t - 0.4 * (t == 0))
-                path.append(np.array([p[0], p[1], f.start[2] + f.rise * t + eye]))
-            if k < len(landings):
-                lnd = landings[k]
-                c = np.mean(lnd.outline, axis=0)
-                path.append(np.array([c[0], c[1], lnd.elevation + eye]))
-        path.append(st_top)
-        path.append(np.array([x0 + 0.3, (doors_y[1][0] + doors_y[1][1]) / 2, storey + eye]))
-        # a hand-held depth camera in front of the stair foot, looking down at the lower steps
-        f0 = flights[0]
-        along = f0.run * rng.uniform(0.0, 0.35)
-        look = np.array([*(f0.start[:2] + f0.direction * along), f0.start[2] + along * f0.rise / max(f0.run, 1e-6)])
-        back = min(rng.uniform(1.0, 2.2), f0.start[0] - x0 - 0.3)
-        camera = (np.array([f0.start[0] - back, f0.start[1] + rng.uniform(-0.3, 0.3), rng.uniform(1.1, 1.6)]), look)
-        # occasionally a cabinet or boxes on the floor near the stair foot (occlusion)
-        free = (x0 + 0.05, y0 + 0.05, fx0 - 0.3, y1 - 0.05)
-        fp = [(st0[0] - 0.5, st0[1] - 0.5, st0[0] + 0.5, st0[1] + 0.5),
-              (x0 - 0.1, doors_y[0][0] - 0.6, x0 + 1.2, doors_y[0][1] + 0.6)]
-        fp += [(fx0, fy0, fx1, fy1)]
-        taken += fp
-        if rng.random() < 0.5:
-            _furnish(mb, rng, free, 0.0, storey - mid_t, taken, int(rng.integers(1, 3)))
+        stations, path, camera = _stair_stations(mb, rng, plan, doors_y, storey=storey, mid_t=mid_t, eye=eye)
     else:
-        st0 = np.array([(x0 + x1) / 2 + rng.uniform(-0.5, 0.5), (y0 + y1) / 2 + rng.uniform(-0.5, 0.5), eye])
-        st1 = st0 + [0, 0, storey]
-        stations += [st0, st1]
-        path += [np.array([x0 + 0.3, (doors_y[0][0] + doors_y[0][1]) / 2, eye]), st0,
-                 np.array([x1 - 0.5, (y0 + y1) / 2, eye])]
-        camera = (st0 * [1, 1, 0] + [0, 0, 1.4], np.array([x1, (y0 + y1) / 2, 0.5]))
-        for z, st in ((0.0, st0), (storey, st1)):
-            tk = [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6),
-                  (x0 - 0.1, doors_y[0][0] - 0.8, x0 + 1.2, doors_y[1][1] + 0.8)]
-            _furnish(mb, rng, room, z, storey - slab if z == 0 else upper, tk, int(rng.integers(4, 9)))
-            taken += tk
-    return _Stairwell(mb, room, outer, stair_param, stations, path, camera, tuple(doors_y))
+        stations, path, camera = _room_stations(mb, rng, plan.room, doors_y, storey=storey, upper=upper,
+                                                slab=slab, eye=eye)
+    return _Stairwell(mb, plan.room, outer, plan.stair, stations, path, camera, tuple(doors_y))
 
 
 # ---------------------------------------------------------------------- scene
+@dataclass(frozen=True, eq=False)
+class _Shell:
+    """What the whole building shares: storey heights, slab and wall thickness, colours."""
+
+    storey_height: float | None  # None: the first staircase's design draws it
+    upper: float  # clear height of the top storey
+    wall: float
+    slab: float
+    colors: dict
+
+
+def _building_shell(rng, kinds, *, storey_height, upper_storey_height, wall_thickness, slab_thickness,
+                    stair_kw: dict) -> _Shell:
+    """Draw the building's storey heights, thicknesses and colours (one storey height for
+    the building, climbable by every stair in it)."""
+    if storey_height is None:
+        hi = 3.5 if any(k == "straight" for k in kinds) else 4.5
+        if "riser_counts" in stair_kw or "riser_height" in stair_kw:
+            storey_height = None
+        else:
+            storey_height = float(rng.uniform(sc.STOREY_RANGE[0], hi))
+    upper = upper_storey_height if upper_storey_height is not None else float(rng.uniform(2.5, 3.2))
+    wall = wall_thickness if wall_thickness is not None else float(rng.uniform(0.15, 0.3))
+    slab = slab_thickness if slab_thickness is not None else float(rng.uniform(0.2, 0.3))
+    colors = {
+        "wall": _jitter_color(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 6),
+        "ceiling": _jitter_color(rng, CEILING_COLORS[rng.integers(len(CEILING_COLORS))], 4),
+        "floor": _jitter_color(rng, FLOOR_COLORS[rng.integers(len(FLOOR_COLORS))], 8),
+    }
+    return _Shell(storey_height, upper, wall, slab, colors)
+
+
+def _varied_design(design: sc.StairDesign, kind: str, kw: dict, seed: int, i: int):
+    """The ``variety=True`` style of staircase ``i``, from a random stream of its own;
+    returns the design and its wall gaps."""
+    vr = np.random.default_rng([int(seed), 0xA7E, i])
+    gaps = {s_: (0.0 if vr.random() < 0.3 else float(vr.uniform(0.02, 0.08))) for s_ in ("-y", "+x", "+y")}
+    style = str(vr.choice(["concrete", "stringer", "stone", "wood"], p=[0.45, 0.35, 0.1, 0.1]))
+    open_r = style in ("stringer", "wood") if "open_risers" not in kw else bool(kw["open_risers"])
+    material = {"stringer": "steel"}.get(style, style)
+    if open_r != (material in ("steel", "wood")):
+        material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
+    design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
+    if kind not in ("straight", "two_straight") and vr.random() < 0.3:
+        # the first flight's outer side open (a railing there, the wall 0.4-1.2 m away)
+        gaps["-y" if design.turn == "left" else "+y"] = float(vr.uniform(0.4, 1.2))
+        design = replace(design, open_side=True)
+    return design, gaps
+
+
+def _design_record(design: sc.StairDesign, gaps: dict | None) -> dict:
+    """The scene info's record of a staircase's design."""
+    rec = {name: getattr(design, name) for name in (
+        "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
+        "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material", "open_side")}
+    if gaps is not None:
+        rec["wall_gaps"] = gaps
+    return rec
+
+
+def _stairwells(rng, kinds, shell: _Shell, *, turn, seed: int, variety: bool, p_window: float, p_clutter: float,
+                stair_kw: dict):
+    """Every stairwell of the building; returns (wells, design records, storey height)."""
+    storey_height = shell.storey_height
+    common = dict(upper=shell.upper, slab=shell.slab, wall=shell.wall, colors=shell.colors, windows=p_window,
+                  clutter=p_clutter)
+    designs = []
+    wells = []
+    for i, k in enumerate(kinds):
+        if k == "none":
+            wells.append(_stairwell(rng, None, instance=0, storey=storey_height or 3.0, **common))
+            storey_height = storey_height or 3.0
+            continue
+        kw = dict(stair_kw) if i == 0 else {}
+        design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
+        gaps = None
+        if variety:
+            design, gaps = _varied_design(design, k, kw, seed, i)
+        designs.append(_design_record(design, gaps))
+        storey_height = design.storey_height
+        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, wall_gaps=gaps, **common))
+    return wells, designs, float(storey_height)
+
+
+@dataclass(frozen=True, eq=False)
+class _Corridor:
+    """The corridor along y, west (-x) of stairwell A, and where each stairwell stands."""
+
+    x0: float
+    x1: float
+    ylo: float  # its outer ends
+    yhi: float
+    inner: tuple  # (x0, y0, x1, y1) inside its end walls
+    placements: tuple  # each stairwell's placement in the building frame
+
+    @property
+    def width(self) -> float:
+        return self.x1 - self.x0
+
+
+def _lay_out_corridor(rng, wells, wall: float) -> tuple[_Corridor, float]:
+    """Draw the corridor beside stairwell A (stairwell B mirrored west of it); returns the
+    corridor and its width as drawn."""
+    a = wells[0]
+    cw = float(rng.uniform(2.2, 5.0))
+    cx1 = a.outer[0]
+    cx0 = cx1 - cw
+    placements = [_Placement()]
+    ylo, yhi = a.outer[1], a.outer[3]
+    if len(wells) > 1:
+        b = wells[1]
+        # rotate B by 180 degrees: its -x wall faces +x, onto the corridor's west side
+        ty = (a.outer[1] + a.outer[3]) / 2 + (b.outer[1] + b.outer[3]) / 2 + rng.uniform(-1, 1)
+        pl = _Placement(math.pi, (cx0 + b.outer[0], ty, 0.0))
+        placements.append(pl)
+        bo = pl.points(np.array([[b.outer[0], b.outer[1], 0], [b.outer[2], b.outer[3], 0]]))
+        ylo, yhi = min(ylo, bo[:, 1].min()), max(yhi, bo[:, 1].max())
+    ylo -= rng.uniform(0.5, 3.0)
+    yhi += rng.uniform(0.5, 3.0)
+    inner = (cx0, ylo + wall, cx1, yhi - wall)
+    return _Corridor(cx0, cx1, ylo, yhi, inner, tuple(placements)), cw
+
+
+def _corridor_shell(mb: MeshBuilder, corr: _Corridor, wells, shell: _Shell, storey: float, heights) -> None:
+    """The corridor's slabs and walls (the corridor owns its corner posts; the stairwells own
+    the shared walls)."""
+    wall, slab, upper, colors = shell.wall, shell.slab, shell.upper, shell.colors
+    cx0, cx1, ylo, yhi = corr.x0, corr.x1, corr.ylo, corr.yhi
+    couter = (cx0 - wall, ylo, cx1 + wall, yhi)
+    mb.box((couter[0], couter[1], -slab), (couter[2], couter[3], 0.0), Label.FLOOR, 0, colors["floor"])
+    mb.box((couter[0], couter[1], storey - slab), (couter[2], couter[3], storey), Label.FLOOR, 0, colors["floor"],
+           face_labels=_slab_faces())
+    mb.box((couter[0], couter[1], storey + upper), (couter[2], couter[3], storey + upper + slab), Label.CEILING, 0,
+           colors["ceiling"])
+    a = wells[0]
+    spans = {"east": [(a.outer[1], a.outer[3])], "west": []}
+    if len(wells) > 1:
+        bo = corr.placements[1].points(np.array([[wells[1].outer[0], wells[1].outer[1], 0],
+                                                 [wells[1].outer[2], wells[1].outer[3], 0]]))
+        spans["west"] = [(bo[:, 1].min(), bo[:, 1].max())]
+    for zb, ht in heights:
+        _wall(mb, "x", ylo, ylo + wall, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
+        _wall(mb, "x", yhi - wall, yhi, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
+        for side, (c0, c1) in (("east", (cx1, cx1 + wall)), ("west", (cx0 - wall, cx0))):
+            # the corridor's long walls, except where a stairwell's own wall stands
+            cur = ylo + wall
+            for s0, s1 in sorted(spans[side]):
+                if s0 > cur:
+                    _wall(mb, "y", c0, c1, cur, s0, zb, zb + ht, color=colors["wall"])
+                cur = max(cur, s1)
+            if cur < yhi - wall:
+                _wall(mb, "y", c0, c1, cur, yhi - wall, zb, zb + ht, color=colors["wall"])
+
+
+def _corridor_contents(mb: MeshBuilder, rng, corr: _Corridor, cw: float, wells, storey: float, heights, *,
+                       furniture, columns) -> list:
+    """The corridor's stations (one per storey), columns, lights and furniture, clear of
+    the doors; returns the stations."""
+    cx0, cx1, ylo, yhi, corridor = corr.x0, corr.x1, corr.ylo, corr.yhi, corr.inner
+    ccx = (cx0 + cx1) / 2
+    cst = [np.array([ccx + rng.uniform(-0.3, 0.3) * cw / 2, rng.uniform(ylo + 1.0, yhi - 1.0), 1.5])]
+    cst.append(np.array([ccx, rng.uniform(ylo + 1.0, yhi - 1.0), storey + 1.5]))
+    n_furn = furniture if furniture is not None else int(rng.integers(3, 9))
+    n_cols = columns if columns is not None else int(rng.integers(1, 3))
+    doors = []
+    for w_, pl in zip(wells, corr.placements):
+        for dy0, dy1 in w_.door_y:
+            q = pl.points(np.array([[w_.room[0], dy0, 0], [w_.room[0], dy1, 0]]))
+            doors.append((q[:, 1].min(), q[:, 1].max()))
+    keep_out = [(cx0 - 0.1, d0 - 0.5, cx1 + 0.1, d1 + 0.5) for d0, d1 in doors]
+    col_taken = list(keep_out) + [(s[0] - 0.6, s[1] - 0.6, s[0] + 0.6, s[1] + 0.6) for s in cst]
+    col_color = _jitter_color(rng, COLUMN_COLORS[rng.integers(len(COLUMN_COLORS))], 5)
+    _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
+    for zb, ht in heights:
+        _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
+    for st, (zb, ht) in zip(cst, heights):
+        taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
+        # leave a walkway: furniture only in a band along one long wall of a narrow corridor
+        room = corridor if cw > 3.2 else (cx0, corridor[1], cx0 + 0.9, corridor[3])
+        _furnish(mb, rng, room, zb, ht, taken, n_furn)
+    return cst
+
+
+def _world_views(world: _Placement, corr: _Corridor, wells, cst, storey: float):
+    """The staircases, stations, walking path and camera in world coordinates."""
+    placements = corr.placements
+    stairs, stations = [], []
+    for w_, pl in zip(wells, placements):
+        full = pl.then(world)
+        if w_.stair is not None:
+            stairs.append(transform_stair(w_.stair, full))
+        stations += [full.points(s) for s in w_.stations]
+    stations += [world.points(s) for s in cst]
+    main = wells[0]
+    path = [placements[0].then(world).points(p) for p in main.path]
+    if len(wells) > 1:
+        # along the upper corridor to the second stairwell, then down its stair
+        plb = placements[1].then(world)
+        path.append(world.points(np.array([(corr.x0 + corr.x1) / 2, (corr.ylo + corr.yhi) / 2, storey + 1.5])))
+        path += [plb.points(p) for p in wells[1].path[::-1]]
+    camera = np.vstack([placements[0].then(world).points(main.camera[0]),
+                        placements[0].then(world).points(main.camera[1])])
+    return stairs, stations, path, camera
+
+
+def _placed_scene(rng, mb: MeshBuilder, corr: _Corridor, cw: float, wells, cst, shell: _Shell, storey: float, *,
+                  rotation, offset, info: dict, designs) -> Scene:
+    """The building placed in the world (rotation and offset drawn unless given), as a :class:`Scene`."""
+    if rotation is None:
+        rotation = float(rng.uniform(0.0, 2 * math.pi))
+    if offset is None:
+        offset = (float(rng.uniform(1e3, 5e5)), float(rng.uniform(1e3, 5e5)), float(rng.uniform(-20.0, 50.0)))
+    offset = np.asarray(offset, float).reshape(3)
+    world = _Placement(float(rotation), offset)
+    v, t, lab, ins, col = mb.arrays()
+    stairs, stations, path, camera = _world_views(world, corr, wells, cst, storey)
+    upper, slab, wall = shell.upper, shell.slab, shell.wall
+    info = {
+        **info,
+        "offset": [float(x) for x in offset],
+        "rotation": float(rotation),
+        "storey_elevations": [float(offset[2]), float(offset[2] + storey), float(offset[2] + storey + upper)],
+        "storey_height": storey,
+        "upper_storey_height": float(upper),
+        "slab_thickness": float(slab),
+        "wall_thickness": float(wall),
+        "corridor_width": cw,
+        "designs": designs,
+        "triangles": int(len(t)),
+    }
+    return Scene(
+        vertices=world.points(v),
+        triangles=t,
+        triangle_label=lab,
+        triangle_instance=ins,
+        triangle_color=col,
+        stairs=tuple(stairs),
+        origin=offset.copy(),
+        rotation=float(rotation),
+        stations=np.asarray(stations, float).reshape(-1, 3),
+        walk_path=np.asarray(path, float).reshape(-1, 3),
+        camera=camera,
+        info=info,
+    )
+
+
 def _resolve_type(rng, stair_type):
     if stair_type == "random":
         options = list(sc.STAIR_KINDS) + ["none"]
@@ -659,7 +979,7 @@ def _resolve_type(rng, stair_type):
     return stair_type
 
 
-def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,  # noqa: C901
+def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: int = 7, *,
                 two_stairs: bool = False, offset=None, rotation: float | None = None,
                 second_stair_type: str | None = None, storey_height: float | None = None,
                 upper_storey_height: float | None = None, furniture: int | None = None,
@@ -710,176 +1030,19 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     kinds = [kind]
     if two_stairs and kind != "none":
         kinds.append(second_stair_type or str(rng.choice(list(sc.STAIR_KINDS))))
-    # one storey height for the building, climbable by every stair in it
-    if storey_height is None:
-        hi = 3.5 if any(k == "straight" for k in kinds) else 4.5
-        if "riser_counts" in stair_kw or "riser_height" in stair_kw:
-            storey_height = None
-        else:
-            storey_height = float(rng.uniform(sc.STOREY_RANGE[0], hi))
-    upper = upper_storey_height if upper_storey_height is not None else float(rng.uniform(2.5, 3.2))
-    wall = wall_thickness if wall_thickness is not None else float(rng.uniform(0.15, 0.3))
-    slab = slab_thickness if slab_thickness is not None else float(rng.uniform(0.2, 0.3))
-    colors = {
-        "wall": _jitter_color(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 6),
-        "ceiling": _jitter_color(rng, CEILING_COLORS[rng.integers(len(CEILING_COLORS))], 4),
-        "floor": _jitter_color(rng, FLOOR_COLORS[rng.integers(len(FLOOR_COLORS))], 8),
-    }
+    shell = _building_shell(rng, kinds, storey_height=storey_height, upper_storey_height=upper_storey_height,
+                            wall_thickness=wall_thickness, slab_thickness=slab_thickness, stair_kw=stair_kw)
     p_window = 0.5 if windows is None else float(bool(windows))
     p_clutter = 0.3 if clutter is None else float(clutter)
-    designs = []
-    wells = []
-    for i, k in enumerate(kinds):
-        if k == "none":
-            wells.append(_stairwell(rng, None, instance=0, storey=storey_height or 3.0, upper=upper, slab=slab,
-                                    wall=wall, colors=colors, windows=p_window, clutter=p_clutter))
-            storey_height = storey_height or 3.0
-            continue
-        kw = dict(stair_kw) if i == 0 else {}
-        design = sc.sample_design(rng, k, turn if i == 0 else None, storey_height=storey_height, **kw)
-        gaps = None
-        if variety:
-            vr = np.random.default_rng([int(seed), 0xA7E, i])
-            gaps = {s_: (0.0 if vr.random() < 0.3 else float(vr.uniform(0.02, 0.08))) for s_ in ("-y", "+x", "+y")}
-            style = str(vr.choice(["concrete", "stringer", "stone", "wood"], p=[0.45, 0.35, 0.1, 0.1]))
-            open_r = style in ("stringer", "wood") if "open_risers" not in kw else bool(kw["open_risers"])
-            material = {"stringer": "steel"}.get(style, style)
-            if open_r != (material in ("steel", "wood")):
-                material = ("steel" if material == "concrete" else "wood") if open_r else "concrete"
-            design = replace(design, open_risers=open_r, material=material, wall_handrail=bool(vr.random() < 0.6))
-            if k not in ("straight", "two_straight") and vr.random() < 0.3:
-                # the first flight's outer side open (a railing there, the wall 0.4-1.2 m away)
-                gaps["-y" if design.turn == "left" else "+y"] = float(vr.uniform(0.4, 1.2))
-                design = replace(design, open_side=True)
-        designs.append({name: getattr(design, name) for name in (
-            "stair_type", "turn", "width", "landing_depth", "well", "nosing", "open_risers", "waist",
-            "landing_thickness", "tread_thickness", "handrail_height", "balusters", "wall_handrail", "material", "open_side")})
-        if gaps is not None:
-            designs[-1]["wall_gaps"] = gaps
-        storey_height = design.storey_height
-        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, upper=upper, slab=slab,
-                                wall=wall, colors=colors, windows=p_window, clutter=p_clutter, wall_gaps=gaps))
-    storey = float(storey_height)
-
-    # the corridor along y, west (-x) of stairwell A; stairwell B mirrored west of it
-    a = wells[0]
-    cw = float(rng.uniform(2.2, 5.0))
-    cx1 = a.outer[0]
-    cx0 = cx1 - cw
-    placements = [_Placement()]
-    ylo, yhi = a.outer[1], a.outer[3]
-    if len(wells) > 1:
-        b = wells[1]
-        # rotate B by 180 degrees: its -x wall faces +x, onto the corridor's west side
-        ty = (a.outer[1] + a.outer[3]) / 2 + (b.outer[1] + b.outer[3]) / 2 + rng.uniform(-1, 1)
-        pl = _Placement(math.pi, (cx0 + b.outer[0], ty, 0.0))
-        placements.append(pl)
-        bo = pl.points(np.array([[b.outer[0], b.outer[1], 0], [b.outer[2], b.outer[3], 0]]))
-        ylo, yhi = min(ylo, bo[:, 1].min()), max(yhi, bo[:, 1].max())
-    ylo -= rng.uniform(0.5, 3.0)
-    yhi += rng.uniform(0.5, 3.0)
-    corridor = (cx0, ylo + wall, cx1, yhi - wall)  # inner
+    wells, designs, storey = _stairwells(rng, kinds, shell, turn=turn, seed=seed, variety=variety,
+                                         p_window=p_window, p_clutter=p_clutter, stair_kw=stair_kw)
+    corr, cw = _lay_out_corridor(rng, wells, shell.wall)
     mb = MeshBuilder()
-    for w_, pl in zip(wells, placements):
+    for w_, pl in zip(wells, corr.placements):
         _place_mesh(mb, w_.mesh, pl)
-    # corridor slabs and walls (the corridor owns its corner posts; the stairwells own the shared walls)
-    couter = (cx0 - wall, ylo, cx1 + wall, yhi)
-    mb.box((couter[0], couter[1], -slab), (couter[2], couter[3], 0.0), Label.FLOOR, 0, colors["floor"])
-    mb.box((couter[0], couter[1], storey - slab), (couter[2], couter[3], storey), Label.FLOOR, 0, colors["floor"],
-           face_labels=_slab_faces())
-    mb.box((couter[0], couter[1], storey + upper), (couter[2], couter[3], storey + upper + slab), Label.CEILING, 0,
-           colors["ceiling"])
-    heights = ((0.0, storey - slab), (storey, upper))
-    spans = {"east": [(a.outer[1], a.outer[3])], "west": []}
-    if len(wells) > 1:
-        bo = placements[1].points(np.array([[wells[1].outer[0], wells[1].outer[1], 0],
-                                            [wells[1].outer[2], wells[1].outer[3], 0]]))
-        spans["west"] = [(bo[:, 1].min(), bo[:, 1].max())]
-    for zb, ht in heights:
-        _wall(mb, "x", ylo, ylo + wall, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
-        _wall(mb, "x", yhi - wall, yhi, couter[0], couter[2], zb, zb + ht, color=colors["wall"])
-        for side, (c0, c1) in (("east", (cx1, cx1 + wall)), ("west", (cx0 - wall, cx0))):
-            # the corridor's long walls, except where a stairwell's own wall stands
-            cur = ylo + wall
-            for s0, s1 in sorted(spans[side]):
-                if s0 > cur:
-                    _wall(mb, "y", c0, c1, cur, s0, zb, zb + ht, color=colors["wall"])
-                cur = max(cur, s1)
-            if cur < yhi - wall:
-                _wall(mb, "y", c0, c1, cur, yhi - wall, zb, zb + ht, color=colors["wall"])
-    # corridor: stations, furniture, columns
-    ccx = (cx0 + cx1) / 2
-    cst = [np.array([ccx + rng.uniform(-0.3, 0.3) * cw / 2, rng.uniform(ylo + 1.0, yhi - 1.0), 1.5])]
-    cst.append(np.array([ccx, rng.uniform(ylo + 1.0, yhi - 1.0), storey + 1.5]))
-    n_furn = furniture if furniture is not None else int(rng.integers(3, 9))
-    n_cols = columns if columns is not None else int(rng.integers(1, 3))
-    doors = []
-    for w_, pl in zip(wells, placements):
-        for dy0, dy1 in w_.door_y:
-            q = pl.points(np.array([[w_.room[0], dy0, 0], [w_.room[0], dy1, 0]]))
-            doors.append((q[:, 1].min(), q[:, 1].max()))
-    keep_out = [(cx0 - 0.1, d0 - 0.5, cx1 + 0.1, d1 + 0.5) for d0, d1 in doors]
-    col_taken = list(keep_out) + [(s[0] - 0.6, s[1] - 0.6, s[0] + 0.6, s[1] + 0.6) for s in cst]
-    col_color = _jitter_color(rng, COLUMN_COLORS[rng.integers(len(COLUMN_COLORS))], 5)
-    _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
-    for zb, ht in heights:
-        _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
-    for st, (zb, ht) in zip(cst, heights):
-        taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
-        # leave a walkway: furniture only in a band along one long wall of a narrow corridor
-        room = corridor if cw > 3.2 else (cx0, corridor[1], cx0 + 0.9, corridor[3])
-        _furnish(mb, rng, room, zb, ht, taken, n_furn)
+    heights = ((0.0, storey - shell.slab), (storey, shell.upper))
+    _corridor_shell(mb, corr, wells, shell, storey, heights)
+    cst = _corridor_contents(mb, rng, corr, cw, wells, storey, heights, furniture=furniture, columns=columns)
 
-    # ------------------------------------------------------------ to the world
-    if rotation is None:
-        rotation = float(rng.uniform(0.0, 2 * math.pi))
-    if offset is None:
-        offset = (float(rng.uniform(1e3, 5e5)), float(rng.uniform(1e3, 5e5)), float(rng.uniform(-20.0, 50.0)))
-    offset = np.asarray(offset, float).reshape(3)
-    world = _Placement(float(rotation), offset)
-    v, t, lab, ins, col = mb.arrays()
-    vertices = world.points(v)
-    stairs, stations, path = [], [], []
-    for w_, pl in zip(wells, placements):
-        full = pl.then(world)
-        if w_.stair is not None:
-            stairs.append(transform_stair(w_.stair, full))
-        stations += [full.points(s) for s in w_.stations]
-    stations += [world.points(s) for s in cst]
-    main = wells[0]
-    path = [placements[0].then(world).points(p) for p in main.path]
-    if len(wells) > 1:
-        # along the upper corridor to the second stairwell, then down its stair
-        plb = placements[1].then(world)
-        path.append(world.points(np.array([ccx, (ylo + yhi) / 2, storey + 1.5])))
-        path += [plb.points(p) for p in wells[1].path[::-1]]
-    camera = np.vstack([placements[0].then(world).points(main.camera[0]),
-                        placements[0].then(world).points(main.camera[1])])
-    info = {
-        "stair_type": stair_type,
-        "stair_types": kinds,
-        "offset": [float(x) for x in offset],
-        "rotation": float(rotation),
-        "storey_elevations": [float(offset[2]), float(offset[2] + storey), float(offset[2] + storey + upper)],
-        "storey_height": storey,
-        "upper_storey_height": float(upper),
-        "slab_thickness": float(slab),
-        "wall_thickness": float(wall),
-        "corridor_width": cw,
-        "designs": designs,
-        "triangles": int(len(t)),
-    }
-    return Scene(
-        vertices=vertices,
-        triangles=t,
-        triangle_label=lab,
-        triangle_instance=ins,
-        triangle_color=col,
-        stairs=tuple(stairs),
-        origin=offset.copy(),
-        rotation=float(rotation),
-        stations=np.asarray(stations, float).reshape(-1, 3),
-        walk_path=np.asarray(path, float).reshape(-1, 3),
-        camera=camera,
-        info=info,
-    )
+    return _placed_scene(rng, mb, corr, cw, wells, cst, shell, storey, rotation=rotation, offset=offset,
+                         info=dict(stair_type=stair_type, stair_types=kinds), designs=designs)
