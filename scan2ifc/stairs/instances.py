@@ -59,58 +59,87 @@ def _dbscan(xyz: np.ndarray, eps: float, min_points: int, backend: str) -> np.nd
     return DBSCAN(eps=eps, min_samples=min_points).fit_predict(xyz)
 
 
+def _groups(cluster: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The cluster ids >= 0 of ``cluster`` (ascending) and, per id, the positions that carry it.
+
+    One sort instead of one scan of the whole array per cluster: a noisy scan
+    has thousands of small clusters, and ``cluster == c`` per id is quadratic."""
+    order = np.flatnonzero(cluster >= 0)
+    order = order[np.argsort(cluster[order], kind="stable")]
+    ids, starts = np.unique(cluster[order], return_index=True)
+    return ids, np.split(order, starts[1:]) if len(ids) else []
+
+
+def _relabelled(cluster: np.ndarray, new_id: dict) -> np.ndarray:
+    """``cluster`` with each id ``c`` in ``new_id`` replaced by ``new_id[c]`` (-1 stays -1)."""
+    out = cluster.copy()
+    if not new_id or not len(cluster):
+        return out
+    table = np.arange(int(cluster.max()) + 1)
+    for c, r in new_id.items():
+        table[c] = r
+    ok = cluster >= 0
+    out[ok] = table[cluster[ok]]
+    return out
+
+
 def _attach_railings(centres, voxel_cluster, inverse, labels, gap) -> np.ndarray:
     """Cluster id per point, with railing-only clusters merged into the nearest stair cluster."""
     point_cluster = voxel_cluster[inverse].copy()
-    ids = [c for c in np.unique(voxel_cluster) if c >= 0]
+    ids = np.unique(voxel_cluster[voxel_cluster >= 0])
     if len(ids) < 2:
         return point_cluster
-    is_stair = labels == int(Label.STAIR)
-    stair_share = {c: float(is_stair[point_cluster == c].mean()) for c in ids}
-    stairs = [c for c in ids if stair_share[c] >= 0.2]
-    if not stairs:
+    ok = point_cluster >= 0
+    size = np.bincount(point_cluster[ok], minlength=int(ids[-1]) + 1)
+    stair_count = np.bincount(point_cluster[ok], weights=(labels[ok] == int(Label.STAIR)), minlength=len(size))
+    is_stair_cluster = np.zeros(len(size), bool)
+    is_stair_cluster[ids] = stair_count[ids] / size[ids] >= 0.2
+    if not is_stair_cluster.any():
         return point_cluster
-    trees = {c: cKDTree(centres[voxel_cluster == c]) for c in stairs}
-    for c in ids:
-        if c in stairs:
-            continue
-        pts = centres[voxel_cluster == c]
-        dist = {s: float(trees[s].query(pts, k=1)[0].min()) for s in stairs}
-        best = min(dist, key=dist.get)
-        if dist[best] <= gap:
-            point_cluster[point_cluster == c] = best
-    return point_cluster
+    # one tree over the voxels of every stair cluster: the nearest of them names the nearest cluster
+    in_stair = np.flatnonzero((voxel_cluster >= 0) & is_stair_cluster[np.maximum(voxel_cluster, 0)])
+    others = np.flatnonzero((voxel_cluster >= 0) & ~is_stair_cluster[np.maximum(voxel_cluster, 0)])
+    if not len(others):
+        return point_cluster
+    dist, nearest = cKDTree(centres[in_stair]).query(centres[others], k=1, distance_upper_bound=gap)
+    new_id = {}
+    for c, rows in zip(*_groups(voxel_cluster[others]), strict=True):
+        j = rows[np.argmin(dist[rows])]
+        if dist[j] <= gap:
+            new_id[int(c)] = int(voxel_cluster[in_stair[nearest[j]]])
+    return _relabelled(point_cluster, new_id)
 
 
 def _merge_near(centres, point_cluster, inverse, gap) -> np.ndarray:
     """Merge clusters whose closest voxels are within ``gap`` (union-find over cluster pairs)."""
     voxel_label = np.full(len(centres), -1)
     voxel_label[inverse] = point_cluster
-    ids = [c for c in np.unique(voxel_label) if c >= 0]
+    ids, members = _groups(voxel_label)
     if len(ids) < 2 or gap <= 0:
         return point_cluster
-    parent = {c: c for c in ids}
+    parent = list(range(len(ids)))
 
-    def root(c):
-        while parent[c] != c:
-            c = parent[c]
-        return c
+    def root(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
 
-    pts = {c: centres[voxel_label == c] for c in ids}
-    trees = {c: cKDTree(pts[c]) for c in ids}
-    lo = {c: pts[c].min(axis=0) for c in ids}
-    hi = {c: pts[c].max(axis=0) for c in ids}
-    for i, a in enumerate(ids):
-        for b in ids[i + 1:]:
-            if np.any(lo[a] - hi[b] > gap) or np.any(lo[b] - hi[a] > gap):
+    pts = [centres[m] for m in members]
+    lo = np.array([p.min(axis=0) for p in pts])
+    hi = np.array([p.max(axis=0) for p in pts])
+    trees = {}
+    for a in range(len(ids) - 1):
+        # only the pairs whose boxes come within gap (noise clusters are many and far apart)
+        near = a + 1 + np.flatnonzero(np.all(lo[a] - hi[a + 1:] <= gap, axis=1) & np.all(lo[a + 1:] - hi[a] <= gap, axis=1))
+        for b in near:
+            if root(a) == root(b):
                 continue
             small, big = (a, b) if len(pts[a]) <= len(pts[b]) else (b, a)
+            if big not in trees:
+                trees[big] = cKDTree(pts[big])
             if trees[big].query(pts[small], k=1, distance_upper_bound=gap)[0].min() <= gap:
                 parent[root(a)] = root(b)
-    out = point_cluster.copy()
-    for c in ids:
-        out[point_cluster == c] = root(c)
-    return out
+    return _relabelled(point_cluster, {int(c): int(ids[root(i)]) for i, c in enumerate(ids)})
 
 
 def find_stair_instances(
@@ -181,13 +210,7 @@ def find_stair_instances(
     point_cluster = voxel_cluster[inverse]
     point_cluster = _attach_railings(centres, voxel_cluster, inverse, labels[cand], railing_gap)
     point_cluster = _merge_near(centres, point_cluster, inverse, merge_gap)
-    out = []
-    for c in np.unique(point_cluster):
-        if c < 0:
-            continue
-        members = cand[point_cluster == c]
-        if len(members) >= min_cluster_points:
-            out.append(np.sort(members))
+    out = [np.sort(cand[rows]) for rows in _groups(point_cluster)[1] if len(rows) >= min_cluster_points]
     out.sort(key=len, reverse=True)
     log.info("%d stair instance(s) from %d stair points", len(out), len(cand))
     return out
