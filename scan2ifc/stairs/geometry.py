@@ -328,9 +328,39 @@ def plan_gap(a: Patch, b: Patch, cell: float) -> float:
     return float(max(d.min() - cell, 0.0))
 
 
+class PlanGaps:
+    """:func:`plan_gap` for many pairs of the same patches, each patch's cells
+    (and their tree) computed once: a chain search asks for every pair, and a
+    noisy scan has thousands of patches."""
+
+    def __init__(self, cell: float):
+        self.cell = cell
+        self._centres: dict[int, np.ndarray] = {}
+        self._trees: dict[int, cKDTree] = {}
+
+    def _of(self, p: Patch) -> np.ndarray:
+        c = self._centres.get(id(p))
+        if c is None:
+            c = self._centres[id(p)] = (_keys_ij(p.cells) + 0.5) * self.cell
+        return c
+
+    def __call__(self, a: Patch, b: Patch) -> float:
+        if len(a.cells) == 0 or len(b.cells) == 0:
+            return float("inf")
+        tree = self._trees.get(id(a))
+        if tree is None:
+            tree = self._trees[id(a)] = cKDTree(self._of(a))
+        d, _ = tree.query(self._of(b), k=1)
+        return float(max(d.min() - self.cell, 0.0))
+
+
 def plan_overlap(upper: Patch, lower: Patch) -> float:
     """Fraction of ``upper``'s cells that lie over cells of ``lower``."""
     if len(upper.cells) == 0:
         return 0.0
-    return float(np.isin(upper.cells, lower.cells).mean())
+    if len(lower.cells) == 0:
+        return 0.0
+    # (the cells are sorted and unique, see fit_patch: a search, not a set operation)
+    pos = np.minimum(np.searchsorted(lower.cells, upper.cells), len(lower.cells) - 1)
+    return float((lower.cells[pos] == upper.cells).mean())
 

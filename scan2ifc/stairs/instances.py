@@ -121,6 +121,7 @@ def _merge_near(centres, point_cluster, inverse, gap) -> np.ndarray:
 
     def root(i):
         while parent[i] != i:
+            parent[i] = parent[parent[i]]  # (path halving: the roots stay the same, the walks short)
             i = parent[i]
         return i
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..geometry import Patch, plan_gap, plan_overlap
+from ..geometry import Patch, PlanGaps, plan_overlap
 from .patches import WELL_SEEN, PatchSet, bbox, bbox_gap
 from .scene import Scene
 from .settings import ExtractionSettings
@@ -92,6 +92,7 @@ def longest_chain(ps: PatchSet, settings: ExtractionSettings, active: list[int],
     best = {i: weight[i] for i in order}
     prev: dict[int, int | None] = {i: None for i in order}
     boxes = {i: bbox(P[i], s.cell) for i in order}
+    gap = PlanGaps(s.cell)
     for bi, b in enumerate(order):
         zb = P[b].elevation
         for a in order[:bi]:
@@ -103,7 +104,7 @@ def longest_chain(ps: PatchSet, settings: ExtractionSettings, active: list[int],
             gap_max = s.adjacency + s.skip_slope * max(0.0, dz - s.min_riser)
             if bbox_gap(boxes[a], boxes[b]) > gap_max:
                 continue
-            if plan_gap(P[a], P[b], s.cell) > gap_max:
+            if gap(P[a], P[b]) > gap_max:
                 continue
             # (a floor may run on under an open stair)
             if not P[a].floor and (plan_overlap(P[b], P[a]) > s.max_overlap or plan_overlap(P[a], P[b]) > s.max_overlap):
