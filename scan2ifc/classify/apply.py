@@ -58,6 +58,7 @@ def classify_cloud(
     smooth_radius: float | None = None,
     proba: bool = False,
     exact_votes: bool = False,
+    isolated_radius: float = 0.05,
 ) -> Classification:
     """Label every point of ``cloud`` with a class code.
 
@@ -84,6 +85,16 @@ def classify_cloud(
     exact_votes : bool
         Smooth every tree's vote (slower); by default a representative whose
         winner is settled early stops there and its votes so far are smoothed.
+    isolated_radius : float, metres
+        A point with no other point within this distance, or within four typical point
+        spacings where that is larger (see :func:`isolated_points`), is a return in
+        free space (a mixed pixel, a reflection, dust). Where more than ``NOISY_SHARE``
+        (3 %) of the points are, the scan is noisy: they are labelled
+        ``Label.UNCLASSIFIED`` (0), with zero probabilities, and left out of the
+        others' features (uniform outliers fill the columns the context features
+        read: the floor and ceiling came out stair). A scan with fewer is classified
+        whole, as the model was trained: its few sparse returns are part of the
+        surfaces the features describe. 0 classifies every point always.
 
     Returns
     -------
@@ -97,10 +108,24 @@ def classify_cloud(
     """
     check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
     check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "classify_cloud", "None or a float in (0, inf)", smooth_radius)
+    check_param(isolated_radius >= 0, "isolated_radius", "classify_cloud", "a float in [0, inf)", isolated_radius)
     if model is None:
         model = load_default_model()
     elif isinstance(model, (str, Path)):
         model = load_model(model)
+    if isolated_radius > 0 and len(cloud):
+        free = isolated_points(cloud.local_xyz(np.float64), isolated_radius)
+        if free.mean() > NOISY_SHARE:
+            kept = classify_cloud(cloud.select(~free), model, voxel_size=voxel_size, smooth=smooth,
+                                  smooth_radius=smooth_radius, proba=proba, exact_votes=exact_votes, isolated_radius=0)
+            labels = np.zeros(len(cloud), np.uint8)
+            labels[~free] = kept.labels
+            p = None
+            if kept.proba is not None:
+                p = np.zeros((len(cloud), kept.proba.shape[1]), kept.proba.dtype)
+                p[~free] = kept.proba
+            log.info("%d isolated points (nothing within %.3f m) left unclassified", int(free.sum()), isolated_radius)
+            return Classification(labels, p, kept.classes)
     if not hasattr(model, "ensemble_"):
         raise ModelError("classify_cloud: the classifier is not fitted")
     own = (getattr(model, "metadata_", None) or {}).get("smooth_radius")
@@ -150,6 +175,44 @@ def classify_cloud(
         p = None
     log.info("classified %d points (%d representatives)", len(cloud), len(vf.points))
     return Classification(lab.astype(np.uint8), p, classes)
+
+
+#: the share of isolated points above which a scan is noisy and they are left out (a clean
+#: TLS sample has 1 to 2 %: stray returns and the sparse far ends of its surfaces)
+NOISY_SHARE = 0.03
+#: a point is isolated when nothing lies within this many typical point spacings (or isolated_radius)
+ISOLATED_SPACINGS = 4.0
+
+
+def isolated_points(xyz: np.ndarray, radius: float, *, spacings: float = ISOLATED_SPACINGS,
+                    sample: int = 20_000) -> np.ndarray:
+    """(n,) bool: the points of ``xyz`` (n, 3) with no other point within ``radius`` (metres),
+    or within ``spacings`` times the cloud's typical point spacing where that is larger
+    (the median nearest-neighbour distance of ``sample`` points drawn with a fixed seed):
+    a sparse scan's points are not outliers for being far apart.
+
+    Two points in one grid cell of edge ``r / sqrt(3)`` are within ``r`` of each
+    other, so only the points alone in their cell are looked up in the tree."""
+    from scipy.spatial import cKDTree
+
+    xyz = np.asarray(xyz, np.float64)
+    out = np.zeros(len(xyz), bool)
+    if len(xyz) < 2 or radius <= 0:
+        out[:] = len(xyz) == 1
+        return out
+    tree = cKDTree(xyz)
+    pick = np.random.default_rng(0).choice(len(xyz), min(sample, len(xyz)), replace=False)
+    spacing = float(np.median(tree.query(xyz[pick], k=2)[0][:, 1]))
+    r = max(radius, spacings * spacing)
+    ijk = np.floor((xyz - xyz.min(axis=0)) / (r / np.sqrt(3.0))).astype(np.int64)
+    span = ijk.max(axis=0) + 1
+    keys = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    alone = np.flatnonzero(counts[inverse.ravel()] == 1)
+    if len(alone):
+        d, _ = tree.query(xyz[alone], k=2, distance_upper_bound=r)
+        out[alone] = ~(d[:, 1] <= r)
+    return out
 
 
 def _smooth(points, p, radius):
