@@ -73,12 +73,12 @@ def main(argv=None) -> int:
     for _, r in results[1:]:
         stages += [k for k in r["timings"] if k not in stages]
     base = results[0][1]["timings"].get("extract", float("nan"))
-    head = f"{'case':<14} {'points':>9} {'risers':<14}" + "".join(f"{s:>9}" for s in stages) + f"{'wall':>8} {'extract/clean':>14}"
+    head = f"{'case':<14} {'points':>9} {'risers':<14}" + "".join(f"{s:>10}" for s in stages) + f"{'wall':>8} {'extract/clean':>14}"
     print(f"{Path(args.sample).name}: times in seconds")
     print(head)
     for name, r in results:
         row = f"{name:<14} {r['points']:>9,} {' | '.join('+'.join(map(str, s)) for s in r['risers']):<14}"
-        row += "".join(f"{r['timings'].get(s, float('nan')):>9.2f}" for s in stages)
+        row += "".join(f"{r['timings'].get(s, float('nan')):>10.2f}" for s in stages)
         row += f"{r['wall']:>8.1f} {r['timings'].get('extract', float('nan')) / base:>13.2f}x"
         print(row)
     return 0

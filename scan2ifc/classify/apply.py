@@ -62,9 +62,8 @@ def classify_cloud(
 ) -> Classification:
     """Label every point of ``cloud`` with a class code.
 
-    Features are computed with the model's own settings on the cloud's
-    representatives (voxel centroids), predicted there and spread back to every
-    original point, so a dense scan costs little more than its voxel grid.
+    Features are computed with the model's own settings on the cloud's representatives (voxel
+    centroids), predicted there and spread back to every point: a dense scan costs little more than its grid.
 
     Parameters
     ----------
@@ -86,15 +85,7 @@ def classify_cloud(
         Smooth every tree's vote (slower); by default a representative whose
         winner is settled early stops there and its votes so far are smoothed.
     isolated_radius : float, metres
-        A point with no other point within this distance, or within four typical point
-        spacings where that is larger (see :func:`isolated_points`), is a return in
-        free space (a mixed pixel, a reflection, dust). Where more than ``NOISY_SHARE``
-        (3 %) of the points are, the scan is noisy: they are labelled
-        ``Label.UNCLASSIFIED`` (0), with zero probabilities, and left out of the
-        others' features (uniform outliers fill the columns the context features
-        read: the floor and ceiling came out stair). A scan with fewer is classified
-        whole, as the model was trained: its few sparse returns are part of the
-        surfaces the features describe. 0 classifies every point always.
+        A noisy scan's points in free space are left unclassified (see :func:`noisy_points`); 0: none.
 
     Returns
     -------
@@ -108,26 +99,10 @@ def classify_cloud(
     """
     check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
     check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "classify_cloud", "None or a float in (0, inf)", smooth_radius)
-    check_param(isolated_radius >= 0, "isolated_radius", "classify_cloud", "a float in [0, inf)", isolated_radius)
-    if model is None:
-        model = load_default_model()
-    elif isinstance(model, (str, Path)):
-        model = load_model(model)
-    if isolated_radius > 0 and len(cloud):
-        free = isolated_points(cloud.local_xyz(np.float64), isolated_radius)
-        if free.mean() > NOISY_SHARE:
-            kept = classify_cloud(cloud.select(~free), model, voxel_size=voxel_size, smooth=smooth,
-                                  smooth_radius=smooth_radius, proba=proba, exact_votes=exact_votes, isolated_radius=0)
-            labels = np.zeros(len(cloud), np.uint8)
-            labels[~free] = kept.labels
-            p = None
-            if kept.proba is not None:
-                p = np.zeros((len(cloud), kept.proba.shape[1]), kept.proba.dtype)
-                p[~free] = kept.proba
-            log.info("%d isolated points (nothing within %.3f m) left unclassified", int(free.sum()), isolated_radius)
-            return Classification(labels, p, kept.classes)
-    if not hasattr(model, "ensemble_"):
-        raise ModelError("classify_cloud: the classifier is not fitted")
+    model = _resolved(model)
+    if (free := noisy_points(cloud, isolated_radius)) is not None:
+        return _spread(classify_cloud(cloud.select(~free), model, voxel_size=voxel_size, smooth=smooth, smooth_radius=smooth_radius,
+                                      proba=proba, exact_votes=exact_votes, isolated_radius=0), free)
     own = (getattr(model, "metadata_", None) or {}).get("smooth_radius")
     if smooth is None:
         smooth = own is not None
@@ -175,6 +150,50 @@ def classify_cloud(
         p = None
     log.info("classified %d points (%d representatives)", len(cloud), len(vf.points))
     return Classification(lab.astype(np.uint8), p, classes)
+
+
+def _resolved(model) -> PointClassifier:
+    if model is None:
+        model = load_default_model()
+    elif isinstance(model, (str, Path)):
+        model = load_model(model)
+    if not hasattr(model, "ensemble_"):
+        raise ModelError("classify_cloud: the classifier is not fitted")
+    return model
+
+
+def noisy_points(cloud: PointCloud, radius: float) -> np.ndarray | None:
+    """The isolated points of a noisy scan (:func:`isolated_points`), as a (n,) bool mask;
+    None when at most ``NOISY_SHARE`` of its points are isolated.
+
+    A point with no other point within ``radius`` (metres), or within four typical
+    point spacings where that is larger, is a return in free space (a mixed pixel,
+    a reflection, dust). Where more than ``NOISY_SHARE`` (3 %) of the points are,
+    the scan is noisy: :func:`classify_cloud` labels them ``Label.UNCLASSIFIED`` (0),
+    with zero probabilities, and leaves them out of the others' features (uniform
+    outliers fill the columns the context features read: the floor and ceiling came
+    out stair). A scan with fewer is classified whole, as the model was trained: its
+    few sparse returns are part of the surfaces the features describe.
+    """
+    check_param(radius >= 0, "isolated_radius", "classify_cloud", "a float in [0, inf)", radius)
+    if radius == 0 or not len(cloud):
+        return None
+    free = isolated_points(cloud.local_xyz(np.float64), radius)
+    if free.mean() <= NOISY_SHARE:
+        return None
+    log.info("%d isolated points (nothing within %.3f m) left unclassified", int(free.sum()), radius)
+    return free
+
+
+def _spread(kept: Classification, free: np.ndarray) -> Classification:
+    """The classification of the points ``~free``, with the ``free`` ones unclassified."""
+    labels = np.zeros(len(free), np.uint8)
+    labels[~free] = kept.labels
+    p = None
+    if kept.proba is not None:
+        p = np.zeros((len(free), kept.proba.shape[1]), kept.proba.dtype)
+        p[~free] = kept.proba
+    return Classification(labels, p, kept.classes)
 
 
 #: the share of isolated points above which a scan is noisy and they are left out (a clean
