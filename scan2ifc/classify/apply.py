@@ -58,12 +58,12 @@ def classify_cloud(
     smooth_radius: float | None = None,
     proba: bool = False,
     exact_votes: bool = False,
+    isolated_radius: float = 0.05,
 ) -> Classification:
     """Label every point of ``cloud`` with a class code.
 
-    Features are computed with the model's own settings on the cloud's
-    representatives (voxel centroids), predicted there and spread back to every
-    original point, so a dense scan costs little more than its voxel grid.
+    Features are computed with the model's own settings on the cloud's representatives (voxel
+    centroids), predicted there and spread back to every point: a dense scan costs little more than its grid.
 
     Parameters
     ----------
@@ -84,6 +84,8 @@ def classify_cloud(
     exact_votes : bool
         Smooth every tree's vote (slower); by default a representative whose
         winner is settled early stops there and its votes so far are smoothed.
+    isolated_radius : float, metres
+        A noisy scan's points in free space are left unclassified (see :func:`noisy_points`); 0: none.
 
     Returns
     -------
@@ -98,6 +100,9 @@ def classify_cloud(
     check_param(voxel_size is None or voxel_size > 0, "voxel_size", "classify_cloud", "None or a float in (0, inf)", voxel_size)
     check_param(smooth_radius is None or smooth_radius > 0, "smooth_radius", "classify_cloud", "None or a float in (0, inf)", smooth_radius)
     model = _fitted_model(model)
+    if (free := noisy_points(cloud, isolated_radius)) is not None:
+        return _spread(classify_cloud(cloud.select(~free), model, voxel_size=voxel_size, smooth=smooth, smooth_radius=smooth_radius,
+                                      proba=proba, exact_votes=exact_votes, isolated_radius=0), free)
     own = (getattr(model, "metadata_", None) or {}).get("smooth_radius")
     if smooth is None:
         smooth = own is not None
@@ -169,6 +174,78 @@ def _label_by_probability(model: PointClassifier, vf, *, smooth: bool, smooth_ra
         win = np.argmax(p, axis=1)
     lab = model.classes_[win] if len(p) else np.zeros(0, np.uint8)
     return lab, p
+
+
+def noisy_points(cloud: PointCloud, radius: float) -> np.ndarray | None:
+    """The isolated points of a noisy scan (:func:`isolated_points`), as a (n,) bool mask;
+    None when at most ``NOISY_SHARE`` of its points are isolated.
+
+    A point with no other point within ``radius`` (metres), or within four typical
+    point spacings where that is larger, is a return in free space (a mixed pixel,
+    a reflection, dust). Where more than ``NOISY_SHARE`` (3 %) of the points are,
+    the scan is noisy: :func:`classify_cloud` labels them ``Label.UNCLASSIFIED`` (0),
+    with zero probabilities, and leaves them out of the others' features (uniform
+    outliers fill the columns the context features read: the floor and ceiling came
+    out stair). A scan with fewer is classified whole, as the model was trained: its
+    few sparse returns are part of the surfaces the features describe.
+    """
+    check_param(radius >= 0, "isolated_radius", "classify_cloud", "a float in [0, inf)", radius)
+    if radius == 0 or not len(cloud):
+        return None
+    free = isolated_points(cloud.local_xyz(np.float64), radius)
+    if free.mean() <= NOISY_SHARE:
+        return None
+    log.info("%d isolated points (nothing within %.3f m) left unclassified", int(free.sum()), radius)
+    return free
+
+
+def _spread(kept: Classification, free: np.ndarray) -> Classification:
+    """The classification of the points ``~free``, with the ``free`` ones unclassified."""
+    labels = np.zeros(len(free), np.uint8)
+    labels[~free] = kept.labels
+    p = None
+    if kept.proba is not None:
+        p = np.zeros((len(free), kept.proba.shape[1]), kept.proba.dtype)
+        p[~free] = kept.proba
+    return Classification(labels, p, kept.classes)
+
+
+#: the share of isolated points above which a scan is noisy and they are left out (a clean
+#: TLS sample has 1 to 2 %: stray returns and the sparse far ends of its surfaces)
+NOISY_SHARE = 0.03
+#: a point is isolated when nothing lies within this many typical point spacings (or isolated_radius)
+ISOLATED_SPACINGS = 4.0
+
+
+def isolated_points(xyz: np.ndarray, radius: float, *, spacings: float = ISOLATED_SPACINGS,
+                    sample: int = 20_000) -> np.ndarray:
+    """(n,) bool: the points of ``xyz`` (n, 3) with no other point within ``radius`` (metres),
+    or within ``spacings`` times the cloud's typical point spacing where that is larger
+    (the median nearest-neighbour distance of ``sample`` points drawn with a fixed seed):
+    a sparse scan's points are not outliers for being far apart.
+
+    Two points in one grid cell of edge ``r / sqrt(3)`` are within ``r`` of each
+    other, so only the points alone in their cell are looked up in the tree."""
+    from scipy.spatial import cKDTree
+
+    xyz = np.asarray(xyz, np.float64)
+    out = np.zeros(len(xyz), bool)
+    if len(xyz) < 2 or radius <= 0:
+        out[:] = len(xyz) == 1
+        return out
+    tree = cKDTree(xyz)
+    pick = np.random.default_rng(0).choice(len(xyz), min(sample, len(xyz)), replace=False)
+    spacing = float(np.median(tree.query(xyz[pick], k=2)[0][:, 1]))
+    r = max(radius, spacings * spacing)
+    ijk = np.floor((xyz - xyz.min(axis=0)) / (r / np.sqrt(3.0))).astype(np.int64)
+    span = ijk.max(axis=0) + 1
+    keys = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    alone = np.flatnonzero(counts[inverse.ravel()] == 1)
+    if len(alone):
+        d, _ = tree.query(xyz[alone], k=2, distance_upper_bound=r)
+        out[alone] = ~(d[:, 1] <= r)
+    return out
 
 
 def _smooth(points, p, radius):
