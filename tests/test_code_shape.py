@@ -18,11 +18,9 @@ PACKAGE = ROOT / "scan2ifc"
 MAX_LINES = 80
 MAX_POSITIONAL = 10
 
-# Functions over MAX_LINES that predate the rule, with their length when it came in. They may
-# shrink or go, never grow; a function that is not listed here must stay under the limit.
-LONG_FUNCTIONS: dict[str, int] = {
-    "scan2ifc/stairs/instances.py:regrow_instance": 97,
-}
+# Functions over MAX_LINES that predate the rule, with their length when it came in (none left): they
+# may shrink or go, never grow; a function that is not listed here must stay under the limit.
+LONG_FUNCTIONS: dict[str, int] = {}
 
 
 def _modules():

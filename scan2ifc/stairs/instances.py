@@ -264,6 +264,24 @@ def regrow_instance(
         return np.zeros(0, np.int64)
     origin = cloud.xyz[index].min(axis=0)
     seed_xyz = cloud.xyz[index] - origin
+    box, local, c = _regrow_candidates(cloud, labels, seed_xyz, origin, reach=reach, iterations=iterations,
+                                       headroom=headroom, stair_labels=stair_labels)
+    if len(c):
+        c = _in_footprint(seed_xyz, local, c, cell)
+    if len(c):
+        c = _open_to_air(local, c, clearance, headroom)
+    if len(c) == 0:
+        return np.zeros(0, np.int64)
+    admitted = _grown(seed_xyz, local, c, reach=reach, band=band, iterations=iterations,
+                      min_neighbours=min_neighbours)
+    out = np.sort(box[c][admitted])
+    log.debug("%d points of other labels re-admitted to the instance", len(out))
+    return out
+
+
+def _regrow_candidates(cloud, labels, seed_xyz, origin, *, reach, iterations, headroom, stair_labels):
+    """The points near the instance (its box grown by the reach of every iteration, and the headroom
+    above) that may join it: (box indices into the cloud, their local xyz, candidate rows of box)."""
     lo, hi = seed_xyz.min(axis=0) - reach * iterations, seed_xyz.max(axis=0) + reach * iterations
     up = np.array([0.0, 0.0, headroom[1]])
     box = np.flatnonzero(np.all((cloud.xyz >= origin + lo - up) & (cloud.xyz <= origin + hi + up), axis=1))
@@ -275,27 +293,32 @@ def regrow_instance(
     # tread does, and a slab's underside may lie level with one)
     c = np.flatnonzero(~np.isin(labels[box], tuple(stair_labels) + (int(Label.FLOOR), int(Label.CEILING))))
     c = c[np.all((local[c] >= lo) & (local[c] <= hi), axis=1)]
-    if len(c) == 0:
-        return np.zeros(0, np.int64)
+    return box, local, c
 
-    # the footprint: plan cells the instance occupies, one cell of margin
-    def keys(ij):
-        # (unique for the ring, whose cells are >= -1: the local origin is the seeds' minimum)
-        return (ij[:, 0] + 1) * (1 << 31) + (ij[:, 1] + 1)
 
+def _footprint_keys(ij):
+    # (unique for the ring, whose cells are >= -1: the local origin is the seeds' minimum)
+    return (ij[:, 0] + 1) * (1 << 31) + (ij[:, 1] + 1)
+
+
+def _in_footprint(seed_xyz, local, c, cell):
+    """The candidates inside the plan cells the instance occupies, with one cell of margin."""
     ij = np.unique(np.floor(seed_xyz[:, :2] / cell).astype(np.int64), axis=0)
-    ring = np.unique(np.concatenate([keys(ij + [da, db]) for da in (-1, 0, 1) for db in (-1, 0, 1)]))
-    c = c[np.isin(keys(np.floor(local[c, :2] / cell).astype(np.int64)), ring)]
-    if len(c) == 0:
-        return np.zeros(0, np.int64)
-    # open to the air: no point over it (an ellipsoid standing for the column)
+    ring = np.unique(np.concatenate([_footprint_keys(ij + [da, db]) for da in (-1, 0, 1) for db in (-1, 0, 1)]))
+    return c[np.isin(_footprint_keys(np.floor(local[c, :2] / cell).astype(np.int64)), ring)]
+
+
+def _open_to_air(local, c, clearance, headroom):
+    """The candidates with no point over them (an ellipsoid standing for the column above)."""
     z_mid, z_half = 0.5 * (headroom[0] + headroom[1]), 0.5 * (headroom[1] - headroom[0])
     squash = np.array([1.0, 1.0, clearance / z_half])
     covered = cKDTree(local * squash).query_ball_point((local[c] + [0.0, 0.0, z_mid]) * squash, r=clearance,
                                                        return_length=True) > 0
-    c = c[~covered]
-    if len(c) == 0:
-        return np.zeros(0, np.int64)
+    return c[~covered]
+
+
+def _grown(seed_xyz, local, c, *, reach, band, iterations, min_neighbours):
+    """(len(c),) bool: the candidates reached from the instance in the same plane, grown ``iterations`` times."""
     # the same plane: scale elevation so that a ball of radius reach is the (reach, band) cylinder
     flat = np.array([1.0, 1.0, reach / band])
     seeds = seed_xyz
@@ -310,7 +333,4 @@ def regrow_instance(
             break
         admitted[new] = True
         seeds = local[c[new]]
-    cand = box[c]
-    out = np.sort(cand[admitted])
-    log.debug("%d points of other labels re-admitted to the instance", len(out))
-    return out
+    return admitted
