@@ -47,6 +47,7 @@ import numba as nb
 import numpy as np
 
 from .constants import Label
+from .design.layout import winder_turn
 from .design.templates import left_of, winder_geometry
 from .errors import check_param
 from .types import FlightModel, StairModel
@@ -289,15 +290,6 @@ def flight_profile(f: FlightModel, face, k: int) -> tuple[np.ndarray, np.ndarray
     return np.array(pts, float), np.array(tags)
 
 
-def winder_turn(model: StairModel, index: int) -> float:
-    """Signed plan turn (degrees, + left) of winder flight ``index`` (as the IFC writer reads it)."""
-    f = model.flights[index]
-    if index + 1 < len(model.flights):
-        a, b = _unit2(f.direction), _unit2(model.flights[index + 1].direction)
-        ang = math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b)))
-        return 90.0 * round(ang / 90.0) if abs(abs(ang) - 180) > 1e-6 else (180.0 if model.turn != "right" else -180.0)
-    sign = -1.0 if model.turn == "right" else 1.0
-    return sign * (180.0 if "HALF" in model.stair_type else 90.0)
 
 
 def _plan_prism(outline, top: float, thickness: float, edge_faces, low: int, high: int) -> Prism:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..types import FlightModel, LandingModel
+from ..types import FlightModel, LandingModel, StairModel
 
 
 @dataclass(frozen=True)
@@ -239,3 +239,20 @@ def walk_up(layout: Sequence[Part], v: Mapping[str, float], counts: Sequence[int
 
 
 __all__ = ["Part", "flight_end", "left_of", "riser_counts", "rot", "walk_up", "winder_geometry"]
+
+
+def _unit_plan(d) -> np.ndarray:
+    v = np.asarray(d, float)[:2]
+    return v / (np.linalg.norm(v) or 1.0)
+
+
+def winder_turn(model: StairModel, index: int) -> float:
+    """Signed plan turn (degrees, + left) of winder flight ``index`` of ``model`` (the IFC writer's
+    and the deviation's reading: towards the next flight, else the stair type's whole turn)."""
+    f = model.flights[index]
+    if index + 1 < len(model.flights):
+        a, b = _unit_plan(f.direction), _unit_plan(model.flights[index + 1].direction)
+        ang = math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b)))
+        return 90.0 * round(ang / 90.0) if abs(abs(ang) - 180) > 1e-6 else (180.0 if model.turn != "right" else -180.0)
+    sign = -1.0 if model.turn == "right" else 1.0
+    return sign * (180.0 if "HALF" in model.stair_type else 90.0)

@@ -81,6 +81,7 @@ import numpy as np
 
 from .._version import __version__
 from ..atomic import atomic_path
+from ..design.layout import winder_turn
 from ..design.templates import IFC_STAIR_TYPES, left_of, winder_geometry
 from ..errors import WriteError, check_param
 from ..types import FlightModel, LandingModel, Measured, StairModel
@@ -174,15 +175,6 @@ def flight_profile(f: FlightModel) -> np.ndarray:
     return np.array(pts, dtype=float)
 
 
-def winder_turn(model: StairModel, index: int) -> float:
-    """Signed plan turn (degrees, + left) of winder flight ``index`` of ``model``."""
-    f = model.flights[index]
-    if index + 1 < len(model.flights):
-        a, b = _unit(f.direction), _unit(model.flights[index + 1].direction)
-        ang = math.degrees(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b)))
-        return 90.0 * round(ang / 90.0) if abs(abs(ang) - 180) > 1e-6 else (180.0 if model.turn != "right" else -180.0)
-    sign = -1.0 if model.turn == "right" else 1.0
-    return sign * (180.0 if "HALF" in model.stair_type else 90.0)
 
 
 # --------------------------------------------------------------------------- builder
