@@ -14,6 +14,7 @@ from conftest import shared_file
 
 from scan2ifc.cli import main
 from scan2ifc.errors import ReadError
+from scan2ifc.ifc import write_ifc
 from scan2ifc.rules import check_rules
 from scan2ifc.types import FlightModel, LandingModel, StairModel, to_dict
 
@@ -243,11 +244,7 @@ def test_ifc_without_stairs(tmp_path):
 
 # --------------------------------------------------------------------------- our own IFC: round trip and IDS
 def _write_ifc():
-    try:
-        from scan2ifc.ifc import write_ifc
-    except ImportError as exc:  # the writer is another stage; these tests wait for it
-        pytest.skip(f"scan2ifc.ifc.write_ifc is not importable yet ({exc})")
-    return write_ifc
+    return write_ifc  # (a broken import fails here, it is not skipped)
 
 
 def test_our_ifc_reads_back(tmp_path):

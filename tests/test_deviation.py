@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.models import half_turn_model  # noqa: F401
 
 from scan2ifc.deviation import (
     KIND_CODES,
@@ -16,7 +17,7 @@ from scan2ifc.deviation import (
     stair_deviations,
 )
 from scan2ifc.errors import ParameterError
-from scan2ifc.types import FlightModel, LandingModel, PointCloud, StairModel
+from scan2ifc.types import FlightModel, PointCloud, StairModel
 
 H, G, W = 0.17, 0.28, 1.0
 
@@ -26,14 +27,6 @@ def straight_model(risers=8, start=(10.0, 20.0, 3.0), direction=(0.6, 0.8)):
     return StairModel("t", "STRAIGHT_RUN_STAIR", "none", (f,), (), (start[2], start[2] + risers * H))
 
 
-def half_turn_model():
-    """Two flights up +x then -x with a landing between them (left turn)."""
-    f1 = FlightModel(risers=6, treads=5, riser_height=H, going=G, width=W, start=(0.0, 0.0, 0.0), direction=(1.0, 0.0))
-    run = 5 * G
-    f2 = FlightModel(risers=6, treads=5, riser_height=H, going=G, width=W, start=(run, 1.1, 6 * H), direction=(-1.0, 0.0))
-    landing = LandingModel(6 * H, ((run, -W / 2), (run + 1.0, -W / 2), (run + 1.0, 1.1 + W / 2), (run, 1.1 + W / 2)),
-                           0.2, 0, 1)
-    return StairModel("t", "HALF_TURN_STAIR", "left", (f1, f2), (landing,), (0.0, 12 * H))
 
 
 def _frame(f):

@@ -191,7 +191,7 @@ def test_cli_evaluate_json_files(tmp_path, capsys):
 
 
 def test_models_json_and_parameters_from_model(tmp_path):
-    from test_export import three_flight_stair  # the same hand-built stair
+    from helpers.stairs import three_flight_stair  # the same hand-built stair
 
     stair, model = three_flight_stair()
     p = parameters_from_model(model)
@@ -213,7 +213,7 @@ def test_ifc_result_round_trip(tmp_path, capsys):
         from scan2ifc.ifc.writer import write_ifc
     except ImportError:
         pytest.skip("the IFC writer is not available")
-    from test_export import three_flight_stair
+    from helpers.stairs import three_flight_stair
 
     stair, model = three_flight_stair()
     ifc = tmp_path / "stair.ifc"

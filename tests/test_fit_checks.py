@@ -149,7 +149,7 @@ def test_summary_json_sheet_and_ifc_carry_the_same_numbers(tmp_path):
 
 def test_the_pipeline_cuts_a_stair_at_the_floors_beside_its_stairwell():
     import numpy as np
-    from test_fit_fallback import _stacked
+    from helpers.stacked import _stacked
 
     from scan2ifc.constants import Label
     from scan2ifc.types import PointCloud

@@ -53,7 +53,7 @@ def test_far_header_offset_is_replaced(tmp_path):
 
 
 def test_written_header(tmp_path):
-    from test_io_roundtrip import make_cloud
+    from helpers.clouds import make_cloud
 
     cloud = make_cloud(n=20)
     io.write(cloud, tmp_path / "w.las")

@@ -11,8 +11,8 @@ import tempfile
 
 import numpy as np
 import pytest
-from test_deviation import half_turn_model
-from test_report import _Collect, _pngs, scene
+from helpers.models import half_turn_model
+from helpers.report import _Collect, _pngs, scene
 
 from scan2ifc.deviation import stair_deviations
 from scan2ifc.report import render_report
