@@ -7,8 +7,8 @@ import io
 from html.parser import HTMLParser
 
 import numpy as np
-from test_export import three_flight_stair
 
+from helpers.stairs import three_flight_stair
 from scan2ifc.report import figures
 from scan2ifc.types import PointCloud
 
