@@ -32,8 +32,9 @@ from pathlib import Path
 from typing import Any
 
 from .atomic import write_text
-from .errors import ParameterError, ReadError, WriteError
+from .errors import NoStairFound, ParameterError, ReadError, Scan2IfcError, WriteError
 from .outputs import check_outputs
+from .progress import report as report_progress
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +103,6 @@ def is_complete(scan: Path, result_file: Path) -> bool:
 
 def process_scan(scan: str, outdir: str, stem: str, options: Mapping[str, Any]) -> dict:
     """Run the pipeline on one scan (in a worker); never raises: the row says what happened."""
-    from .errors import NoStairFound, Scan2IfcError
     from .pipeline import run_pipeline
 
     t0 = time.perf_counter()
@@ -278,7 +278,6 @@ def _process_on_dask(client, todo: Sequence[tuple[Path, str]], out: Path, option
     """One task per scan still to do; each scan's row goes into ``rows`` as it finishes."""
     from dask.distributed import as_completed
 
-    from .progress import report as report_progress
 
     futures = {}
     for scan, stem in todo:

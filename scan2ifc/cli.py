@@ -26,6 +26,7 @@ import os
 import pkgutil
 import signal
 import sys
+import threading
 import traceback
 import warnings
 
@@ -126,7 +127,6 @@ def _install_signals() -> dict:
     """SIGTERM and SIGHUP end the run like Ctrl-C (an exception: every temporary file is removed on the
     way out); SIGXFSZ is ignored so that a file-size limit makes the write fail (EFBIG) instead of
     killing the process. Returns the previous handlers (only the main thread may set them)."""
-    import threading
 
     if threading.current_thread() is not threading.main_thread():
         return {}

@@ -50,7 +50,7 @@ from .constants import Label
 from .design.layout import winder_turn
 from .design.templates import left_of, winder_geometry
 from .errors import check_param
-from .types import FlightModel, StairModel
+from .types import FlightModel, PointCloud, StairModel, to_dict
 
 #: element kinds; the walking surfaces are those the headline figures sum up
 KINDS = ("tread", "riser", "landing", "floor", "side")
@@ -120,7 +120,6 @@ class StairDeviation:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no per-point arrays)."""
-        from .types import to_dict
 
         return {
             "rms": to_dict(self.rms), "largest": to_dict(self.largest), "count": int(self.count),
@@ -472,7 +471,6 @@ def model_deviation(
 def deviation_cloud(cloud, deviations: Sequence[StairDeviation]):
     """The stair points of every model with their ``deviation`` (m, float32), ``stair``
     (1-based) and ``part`` (:data:`KIND_CODES`, 0 far) fields, for a point-cloud file."""
-    from .types import PointCloud
 
     idx = np.concatenate([d.index for d in deviations]) if deviations else np.zeros(0, np.int64)
     dev = np.concatenate([d.distance for d in deviations]) if deviations else np.zeros(0, np.float32)

@@ -7,6 +7,8 @@ where possible, suggest the fix.
 
 from __future__ import annotations
 
+import signal
+
 
 class Scan2IfcError(Exception):
     """Base class of every error scan2ifc raises on purpose."""
@@ -57,7 +59,6 @@ class Terminated(KeyboardInterrupt):
     """The process was asked to stop (SIGTERM, SIGHUP): unwinds like Ctrl-C, removing temporary files."""
 
     def __init__(self, signum: int):
-        import signal
 
         self.signum = int(signum)
         try:

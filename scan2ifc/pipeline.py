@@ -28,6 +28,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import inspect
+import json
 import logging
 import os
 import resource
@@ -40,10 +41,11 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import staged, staged_file
+from .atomic import staged, staged_file, write_text
 from .errors import NoStairFound, ParameterError, ReadError
 from .io.units import UNIT_SCALE, convert_units, unit_hint  # noqa: F401  (re-exported: the units section moved to io)
-from .types import PointCloud, StairModel, StairParameters
+from .progress import timed
+from .types import SCHEMA_VERSION, PointCloud, StairModel, StairParameters, to_dict
 
 log = logging.getLogger(__name__)
 
@@ -317,7 +319,6 @@ def run_pipeline(
     found = _design_and_check(stairs, cloud=cloud, labels=labels, source=source, template=template, cfg=cfg,
                               codes=codes, timings=timings)
     outputs: dict[str, str] = {}
-    from .progress import timed
 
     with timed("write", timings):
         merged = _write_outputs(found, cfg, outputs, scan_seed=scan_fingerprint(cloud) if output is not None else "",
@@ -386,7 +387,6 @@ def _scan(scan, cfg, read_options, timings) -> _Scanned:
 
 def _stairs_of(scanned: _Scanned, cfg, timings) -> tuple[StairParameters, ...]:
     """The measured stairs, cut at the storeys; the geometry alone where the classifier found none."""
-    from .progress import timed
 
     cloud, labels, source = scanned.cloud, scanned.labels, scanned.source
     with timed("extract", timings):
@@ -420,7 +420,6 @@ class _Found:
 
 def _design_and_check(stairs, *, cloud, labels, source, template, cfg, codes, timings) -> _Found:
     from .deviation import stair_deviations
-    from .progress import timed
 
     fit = _stage("fit")
     with timed("fit", timings):
@@ -558,7 +557,6 @@ def _tiles_needed(declared: int, tile_above: int, scan, read_options) -> bool:
 
 
 def _read_level_classify(scan, cfg, pipe, read_options, timings):
-    from .progress import timed
 
     with timed("read", timings):
         if isinstance(scan, PointCloud):
@@ -622,11 +620,8 @@ def _finite(x):
 
 
 def _write_json(path, stairs, models, checks, source, fit_checks=(), deviations=()):
-    import json
 
-    from .atomic import write_text
     from .rules import results_to_json
-    from .types import SCHEMA_VERSION, to_dict
 
     def rows(c):
         out = results_to_json(c)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .._jit import notice_if_cold
+from ..constants import Label
 from ..errors import ModelError, check_param
 from ..types import Classification, PointCloud
 from .model import PointClassifier, config_from_names, feature_mismatch, load_model
@@ -262,7 +263,6 @@ def classify_file(scan, output, *, model=None, proba: bool = False, voxel_size: 
     A ``label`` field already in the scan is kept as ``label_input``; with
     ``proba`` every class probability is written as ``proba_<class>`` (float32).
     """
-    from ..constants import Label
     from ..io import read, write
 
     cloud = read(scan, **(read_options or {}))

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_path
 from ..constants import STAIR_LABELS, Label
 
 
@@ -94,7 +95,6 @@ def save_confusion_png(m: dict, path) -> Path:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from ..atomic import atomic_path
 
     cm = np.asarray(m["confusion_matrix"], float)
     rows = cm.sum(axis=1, keepdims=True)

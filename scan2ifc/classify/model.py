@@ -35,7 +35,7 @@ import numpy as np
 from .._version import __version__
 from ..atomic import atomic_path
 from ..constants import Label
-from ..errors import ModelError, ParameterError, check_param
+from ..errors import ModelError, ParameterError, ReadError, check_param
 from ..types import FeatureTable
 from . import forest
 
@@ -324,7 +324,6 @@ def load_model(path) -> PointClassifier:
     ModelError
         The file is not a scan2ifc model, has been modified, or is malformed.
     """
-    from ..errors import ReadError
 
     path = Path(path)
     if not path.is_file():

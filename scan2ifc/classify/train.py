@@ -14,6 +14,7 @@ neighbouring points are nearly identical).
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -22,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import write_text
 from ..constants import Label
 from ..errors import ParameterError, ReadError, check_param
-from ..types import PointCloud
+from ..types import FeatureTable, PointCloud
 from .metrics import evaluate
 from .model import PointClassifier
 
@@ -302,7 +304,6 @@ def _subsampled_rows(train_rows, max_train_rows: int | None, rng) -> list:
 def _fit_classifier(held: _HeldOut, train_rows, estimator: str, forest: dict, *, label_map, split: str,
                     class_balance: float, point_weight: float, smooth_radius: float | None) -> tuple[PointClassifier, int]:
     """The classifier fitted on the training rows, with what it was trained on in its metadata; and the rows' number."""
-    from ..types import FeatureTable
 
     X = np.concatenate([s.features.values[r] for s, r in train_rows])
     y = np.concatenate([s.rep_labels[r] for s, r in train_rows])
@@ -376,9 +377,7 @@ def train_to_files(sources, output, *, report=None, png=None, **kwargs) -> Train
 
     Returns the :class:`TrainResult`; the paths written are in ``result.metrics["files"]``.
     """
-    import json
 
-    from ..atomic import write_text
     from .metrics import save_confusion_png
 
     output = Path(output)

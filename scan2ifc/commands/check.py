@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
+
+from ..atomic import write_text
+from ..errors import ReadError
 
 NAME = "check"
 HELP = "check the stairs of an IFC file or params JSON against stair codes (exit 0 pass, 1 a rule fails)"
@@ -31,10 +35,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
 
-    from ..atomic import write_text
-    from ..errors import ReadError
     from ..outputs import check_outputs
     from ..rules import DEFAULT_CODES, render_table
     from ..rules.files import check_file

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
+import json
+
+from ..atomic import write_text
+
 NAME = "evaluate"
 HELP = "compare a result (IFC or parameters JSON) with a simulator truth or tape measurements"
 
@@ -20,7 +25,6 @@ stair: the staircase's number in RESULT (1, 2, ...) or its name; flight: a, b, c
 
 
 def add_arguments(parser) -> None:
-    import argparse
 
     parser.epilog = EPILOG
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -38,9 +42,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    import json
 
-    from ..atomic import write_text
     from ..outputs import check_outputs
     from ..report import evaluate, read_stairs, read_truth_or_measurements
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import NoStairFound
+
 NAME = "extract"
 HELP = "measure every staircase of a labelled scan (its 'label' field) and write the parameters as JSON"
 
@@ -20,7 +22,6 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..errors import NoStairFound
     from ..outputs import check_outputs
     from ..stairs import write_stair_parameters
 

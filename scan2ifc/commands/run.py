@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 NAME = "run"
 HELP = "scan to IFC: read, level, classify, extract, fit, check and write (the default command)"
 
@@ -38,7 +40,6 @@ def add_arguments(parser) -> None:
 
 def outputs(args) -> list[tuple[str, object]]:
     """Every file this run writes, by the option that names it (other outputs are added here)."""
-    from pathlib import Path
 
     implied = Path(args.dyn).with_suffix(".xlsx") if args.dyn and not args.xlsx else None
     return [("-o", args.output), ("--json", args.json_path), ("--xlsx", args.xlsx), ("--dyn", args.dyn),
@@ -48,7 +49,6 @@ def outputs(args) -> list[tuple[str, object]]:
 
 def inputs(args) -> list:
     """Every file this run reads."""
-    from pathlib import Path
 
     template = args.template if args.template and Path(args.template).is_file() else None
     return [args.scan, args.config, args.model, template, args.into]

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
+from ..atomic import staged
+
 NAME = "simulate"
 HELP = "make a synthetic laser scan of a stairwell scene (PLY) and its ground-truth stair parameters (JSON)"
 
@@ -25,9 +29,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    import math
 
-    from ..atomic import staged
     from ..outputs import check_outputs
     from ..synth import simulate, write_scan, write_truth
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from ..atomic import staged
+
 NAME = "train"
 HELP = "train a point classifier on labelled clouds; print and save held-out metrics"
 
@@ -28,9 +32,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
 
-    from ..atomic import staged
     from ..classify import format_report, train_to_files
     from ..io.options import read_kwargs
     from ..outputs import check_outputs

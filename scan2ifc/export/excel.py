@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..atomic import atomic_path
-from ..errors import WriteError, check_param
+from ..errors import ReadError, WriteError, check_param
 from ..reproducible import deterministic_zip, fixed_time
 from ..types import StairModel
 from . import tables
@@ -268,7 +268,6 @@ def read_parameter_sheet(path: str | os.PathLike, *, sheet: str = "Parameters") 
     """
     from openpyxl import load_workbook
 
-    from ..errors import ReadError
 
     try:
         wb = load_workbook(path, read_only=True, data_only=True)
@@ -286,7 +285,6 @@ def read_parameter_sheet(path: str | os.PathLike, *, sheet: str = "Parameters") 
 
 def flight_count(rows: Sequence[Sequence[Any]], path="workbook") -> int:
     """Number of flight rows in the parameter-sheet ``rows`` (header first, total last)."""
-    from ..errors import ReadError
 
     if not rows or tuple(rows[0][: len(PARAMETER_HEADER)]) != PARAMETER_HEADER:
         raise ReadError(f"{path}: the sheet is not a scan2ifc parameter sheet (its header differs)")

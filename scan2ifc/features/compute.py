@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError, check_param
+from ..progress import progress
 from ..types import FeatureTable, PointCloud
 from . import _kernels as K
 from .context import (
@@ -530,7 +531,6 @@ class _Columns:
 def _scale_features(reps: _Representatives, ref_z, out, aux, want_aux: bool, *, radii, k, voxels_per_radius, flag_tolerance,
                     coarse_radius, features, chunk_size) -> int:
     """The per-scale descriptors into ``out`` (and the smallest scale's flags into ``aux``); the next free column."""
-    from ..progress import progress
 
     B, BW, base = reps.points, reps.weights, reps.base
     col = 0

@@ -34,7 +34,7 @@ import math
 import os
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -703,7 +703,6 @@ def _map_conversion(f, scale: float):
 
 
 def _to_world(p: StairParameters, off, cos, sin, k) -> StairParameters:
-    from dataclasses import replace
 
     def xy(x, y):
         return (off[0] + k * (cos * x - sin * y), off[1] + k * (sin * x + cos * y))

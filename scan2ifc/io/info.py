@@ -23,7 +23,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import ReadError
 from ..progress import report
+from ..types import to_dict
 from . import _common
 
 
@@ -58,7 +60,6 @@ class CloudInfo:
         return tuple(float(b - a) for a, b in zip(self.bounds_min, self.bounds_max))  # type: ignore[return-value]
 
     def to_dict(self) -> dict:
-        from ..types import to_dict
 
         d = to_dict(asdict(self))
         d["extent"] = list(self.extent)
@@ -149,7 +150,6 @@ def info(path, sample_size: int = 200_000, seed: int = 0, **opts) -> CloudInfo:
     ReadError
         As :func:`scan2ifc.io.read`, including a file with no (valid) points.
     """
-    from ..errors import ReadError
     from .core import stream
 
     s = stream(path, **opts)

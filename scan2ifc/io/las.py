@@ -16,6 +16,8 @@ attributes go into extra-bytes dimensions.
 from __future__ import annotations
 
 import logging
+import os
+import struct
 
 import numpy as np
 
@@ -39,8 +41,6 @@ _VLR_HEADER = 54
 def _check_header(path) -> None:
     """Refuse a public header whose counts cannot be true, before laspy loops over them (a flipped
     byte in the VLR count made it read for tens of seconds)."""
-    import os
-    import struct
 
     size = os.path.getsize(path)
     with open(path, "rb") as fh:

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..errors import ReadError, check_param
 from ..types import Flight, Measured, StairModel, StairParameters, stair_model_from_dict, stair_parameters_from_dict
+from ..types import to_dict as _plain
 
 #: (field of Flight, the thesis's name)
 QUANTITIES = (("width", "Width"), ("riser_height", "Tread Height"), ("going", "Tread Width"))
@@ -263,7 +264,6 @@ class EvaluationTable:
 
     def to_dict(self) -> dict:
         """JSON-ready plain data (NaN becomes None)."""
-        from ..types import to_dict as _plain
 
         return _plain({
             "rows": [

@@ -26,10 +26,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..errors import check_param
 from ..types import Flight, FlightModel, Measured, StairModel, StairParameters
 from .codes import CodeSet, load_code
 from .registry import CHECKS
@@ -132,7 +133,6 @@ def _with_measured_steps(design: FlightView, measured: Flight) -> FlightView:
     The nominal values stay the design's (DIN 18065's tolerances are deviations
     from the nominal riser and going); only steps whose count matches are used.
     """
-    from dataclasses import replace
 
     kw = {}
     if len(measured.riser_heights) == design.risers and design.risers:
@@ -370,7 +370,6 @@ def check_open_risers(view: StairView, rule, *, code: str, coverage: float) -> l
 
 
 def _with_message(res: RuleResult, message: str) -> RuleResult:
-    from dataclasses import replace
 
     return replace(res, message=message)
 
@@ -642,7 +641,6 @@ def check_rules(stair, codes: Sequence = DEFAULT_CODES, *, coverage: float = 2.0
     >>> [r.status for r in check_rules(StairParameters((f,)), ["neufert"], constraints=False)]
     ['pass']
     """
-    from ..errors import check_param
 
     check_param(isinstance(coverage, (int, float)) and coverage >= 0, "coverage", "check_rules",
                 "a float in [0, inf)", coverage)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import ReadError
@@ -132,7 +132,6 @@ def check_file(path: str | os.PathLike, codes: Sequence[str] = DEFAULT_CODES, *,
 
 def _with_stored(path, checks: list[StairCheck]) -> list[StairCheck]:
     """``checks`` with the stored constraints' results appended to the stair each governs."""
-    from dataclasses import replace
 
     from .stored import check_stored
 

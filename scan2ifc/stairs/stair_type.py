@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -58,7 +59,6 @@ def ifc_stair_type(flights, landings=()) -> tuple[str, str]:
 
 def classify_stair(flights, landings=()) -> tuple[str, str]:
     """Deprecated name of :func:`ifc_stair_type` (it collided with the classify stage)."""
-    import warnings
 
     warnings.warn("classify_stair is deprecated: use scan2ifc.stairs.ifc_stair_type", DeprecationWarning, stacklevel=2)
     return ifc_stair_type(flights, landings)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..atomic import atomic_path
 from ..constants import STAIR_LABELS
 from ..errors import check_param
 from ..types import PointCloud, StairParameters
@@ -243,7 +244,6 @@ def _finish(scene, cloud, seed, mode, noise, st, turn, frame, pose, extra_info, 
 
 def write_scan(cloud: PointCloud, path) -> None:
     """Write a simulated cloud with ``x y z red green blue intensity label instance``, atomically."""
-    from ..atomic import atomic_path
 
     keep = {k: cloud.attributes[k] for k in ("rgb", "intensity", "label", "instance") if k in cloud.attributes}
     out = PointCloud(cloud.xyz, keep, cloud.offset, cloud.source)
