@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import ifc_scenes  # noqa: E402
-from ifc_scenes import EXPECTED, LABEL_OF, SHARED, _shape, stair_scene  # noqa: E402
+from ifc_scenes import EXPECTED, SHARED, stair_scene  # noqa: E402
 
 #: stairwells with one stair per storey: (file, stair indices bottom to top, what they are)
 STACKS = (
@@ -68,43 +68,12 @@ def stairwell_scene(file, indices, margin: float = 2.0):
     model = ifcopenshell.open(str(SHARED / file))
     settings = ifcopenshell.geom.settings()
     settings.set("use-world-coords", True)
-    verts, tris, labels, inst, ids, levels = [], [], [], [], set(), []
-    n = 0
-
-    def add(v, f, label, instance):
-        nonlocal n
-        verts.append(v)
-        tris.append(f + n)
-        labels.append(np.full(len(f), label, np.uint8))
-        inst.append(np.full(len(f), instance, np.int32))
-        n += len(v)
-
-    stairs = model.by_type("IfcStair")
-    for k in indices:
-        stair = stairs[k]
-        parts = [stair] + [o for r in getattr(stair, "IsDecomposedBy", ()) for o in r.RelatedObjects]
-        ids |= {p.id() for p in parts}
-        for p in parts:
-            sh = _shape(settings, p)
-            if sh is not None:
-                add(*sh, LABEL_OF.get(p.is_a(), 55), 1)
+    stairs = [model.by_type("IfcStair")[k] for k in indices]
+    mesh, box = ifc_scenes.stairs_and_surroundings(model, settings, stairs, margin, f"{file}: stairs {indices}")
+    levels = []
+    for stair in stairs:
         storey = [r.RelatingStructure for r in getattr(stair, "ContainedInStructure", ())]
         levels.append(float(storey[0].Elevation) if storey and storey[0].Elevation is not None else float("nan"))
-    sv = np.vstack(verts)
-    lo, hi = sv.min(0), sv.max(0)
-    box_lo, box_hi = lo - [margin, margin, 0.6], hi + [margin, margin, 0.6]
-    for cls, label in (("IfcSlab", 33), ("IfcWall", 11), ("IfcWallStandardCase", 11)):
-        for el in model.by_type(cls):
-            if el.id() in ids:
-                continue
-            lab, ins = (55, 1) if cls == "IfcSlab" and el.PredefinedType == "LANDING" else (label, 0)
-            sh = _shape(settings, el)
-            if sh is None:
-                continue
-            v, f = sh
-            near = np.all(v[f].max(axis=1) >= box_lo, axis=1) & np.all(v[f].min(axis=1) <= box_hi, axis=1)
-            if near.any():
-                add(v, f[near], lab, ins)
     # the file's storey elevations may be in the file's unit; the geometry is in metres
     scale = 1.0
     try:
@@ -113,8 +82,7 @@ def stairwell_scene(file, indices, margin: float = 2.0):
         scale = float(ifcopenshell.util.unit.calculate_unit_scale(model))
     except Exception:
         pass
-    return (np.vstack(verts), np.vstack(tris), np.concatenate(labels), np.concatenate(inst), np.stack([lo, hi]),
-            [l * scale for l in levels])
+    return (*mesh.arrays(), box, [l * scale for l in levels])
 
 
 def stacked_rows(n_points, noise, seed, tmp):

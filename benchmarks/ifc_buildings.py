@@ -10,7 +10,8 @@ wall): near the foot and the top of each stair, on its landings, and in a few ro
 chosen far apart. The expected stairs are the model's own, measured from its geometry
 by :func:`scan2ifc.ifc.read.read_ifc_stairs` (risers, riser height, going, width, flights).
 
-The tessellation is cached in ``$SCAN2IFC_IFC_CACHE`` (default ``/tmp/scan2ifc-ifc-cache``).
+The tessellation is cached in ``$SCAN2IFC_IFC_CACHE`` (default ``scan2ifc-ifc-cache`` in the system's
+temporary folder, :func:`tempfile.gettempdir`).
 This module stays in ``benchmarks/``: ifcopenshell is imported only inside
 ``scan2ifc/ifc/`` in the package.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,7 +117,7 @@ def _stair_members(f) -> dict:
 
 def tessellate(path: Path, threads: int = 2) -> Building:
     """Every element of a model as one labelled mesh (cached)."""
-    cache = Path(os.environ.get("SCAN2IFC_IFC_CACHE", "/tmp/scan2ifc-ifc-cache"))
+    cache = Path(os.environ.get("SCAN2IFC_IFC_CACHE") or Path(tempfile.gettempdir()) / "scan2ifc-ifc-cache")
     key = cache / f"{path.name}-{int(path.stat().st_mtime)}-{path.stat().st_size}.npz"
     from scan2ifc.ifc.read import read_ifc_stairs
 

@@ -54,6 +54,59 @@ def _shape(settings, element):
     return (v, f) if len(f) else None
 
 
+class Mesh:
+    """Triangles gathered element by element, each with a class label and an instance number."""
+
+    def __init__(self):
+        self.verts, self.tris, self.labels, self.inst, self.n = [], [], [], [], 0
+
+    def add(self, v, f, label, instance):
+        self.verts.append(v)
+        self.tris.append(f + self.n)
+        self.labels.append(np.full(len(f), label, np.uint8))
+        self.inst.append(np.full(len(f), instance, np.int32))
+        self.n += len(v)
+
+    def arrays(self):
+        """vertices (m, 3), triangles (t, 3), triangle_label (t,), triangle_instance (t,)."""
+        return np.vstack(self.verts), np.vstack(self.tris), np.concatenate(self.labels), np.concatenate(self.inst)
+
+
+def stairs_and_surroundings(model, settings, stairs, margin: float, what: str):
+    """The mesh of the IfcStair ``stairs`` (their parts: instance 1) and of the slabs and walls within
+    ``margin`` of them in plan (0.6 m in height), and the stairs' bounding box (2, 3)."""
+    mesh, ids = Mesh(), set()
+    for stair in stairs:
+        parts = [stair] + [o for r in getattr(stair, "IsDecomposedBy", ()) for o in r.RelatedObjects]
+        ids |= {p.id() for p in parts}
+        for p in parts:
+            s = _shape(settings, p)
+            if s is not None:
+                mesh.add(*s, LABEL_OF.get(p.is_a(), 55), 1)
+    if not mesh.verts:
+        raise RuntimeError(f"{what} has no geometry")
+    sv = np.vstack(mesh.verts)
+    lo, hi = sv.min(0), sv.max(0)
+    box_lo, box_hi = lo - [margin, margin, 0.6], hi + [margin, margin, 0.6]
+    for cls, label in (("IfcSlab", 33), ("IfcWall", 11), ("IfcWallStandardCase", 11)):
+        for el in model.by_type(cls):
+            if el.id() in ids:
+                continue
+            if cls == "IfcSlab" and el.PredefinedType == "LANDING":
+                label_el, instance = 55, 1
+            else:
+                label_el, instance = label, 0
+            s = _shape(settings, el)
+            if s is None:
+                continue
+            v, f = s
+            vmin, vmax = v[f].min(axis=1), v[f].max(axis=1)
+            near = np.all(vmax >= box_lo, axis=1) & np.all(vmin <= box_hi, axis=1)
+            if near.any():
+                mesh.add(v, f[near], label_el, instance)
+    return mesh, np.stack([lo, hi])
+
+
 def stair_scene(exp: Expected, margin: float = 2.0):
     """Triangle mesh of one stair of a model and its surroundings.
 
@@ -67,42 +120,5 @@ def stair_scene(exp: Expected, margin: float = 2.0):
     settings = ifcopenshell.geom.settings()
     settings.set("use-world-coords", True)
     stair = model.by_type("IfcStair")[exp.stair]
-    parts = [stair] + [o for r in getattr(stair, "IsDecomposedBy", ()) for o in r.RelatedObjects]
-    verts, tris, labels, inst = [], [], [], []
-    n = 0
-
-    def add(v, f, label, instance):
-        nonlocal n
-        verts.append(v)
-        tris.append(f + n)
-        labels.append(np.full(len(f), label, np.uint8))
-        inst.append(np.full(len(f), instance, np.int32))
-        n += len(v)
-
-    for p in parts:
-        s = _shape(settings, p)
-        if s is not None:
-            add(*s, LABEL_OF.get(p.is_a(), 55), 1)
-    if not verts:
-        raise RuntimeError(f"{exp.file}: stair {exp.stair} has no geometry")
-    sv = np.vstack(verts)
-    lo, hi = sv.min(0), sv.max(0)
-    box_lo, box_hi = lo - [margin, margin, 0.6], hi + [margin, margin, 0.6]
-    part_ids = {p.id() for p in parts}
-    for cls, label in (("IfcSlab", 33), ("IfcWall", 11), ("IfcWallStandardCase", 11)):
-        for el in model.by_type(cls):
-            if el.id() in part_ids:
-                continue
-            if cls == "IfcSlab" and el.PredefinedType == "LANDING":
-                label_el, instance = 55, 1
-            else:
-                label_el, instance = label, 0
-            s = _shape(settings, el)
-            if s is None:
-                continue
-            v, f = s
-            vmin, vmax = v[f].min(axis=1), v[f].max(axis=1)
-            near = np.all(vmax >= box_lo, axis=1) & np.all(vmin <= box_hi, axis=1)
-            if near.any():
-                add(v, f[near], label_el, instance)
-    return np.vstack(verts), np.vstack(tris), np.concatenate(labels), np.concatenate(inst), np.stack([lo, hi])
+    mesh, box = stairs_and_surroundings(model, settings, [stair], margin, f"{exp.file}: stair {exp.stair}")
+    return (*mesh.arrays(), box)
