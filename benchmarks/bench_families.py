@@ -108,6 +108,40 @@ def _describe(found) -> str:
                               for f in s.flights) for s in found) or "-"
 
 
+def _fit_worst(found, cloud, labels):
+    """Each found stair cut at its storeys, fitted: (template, worst disagreement) per part, as the IFC would
+    carry it (the fit answers to the measurement: a template that contradicts it is replaced by AS_MEASURED)."""
+    from scan2ifc.design.fit import compare_with_measurement, fit_template
+    from scan2ifc.stairs.storeys import floor_levels, split_at_storeys
+
+    out = []
+    for s in found:
+        for part in split_at_storeys(s, floor_levels(cloud, labels, s)):
+            try:
+                m = fit_template(part)
+            except Exception as exc:  # a benchmark reports a failed fit, never crashes on it
+                out.append((f"error {type(exc).__name__}", None))
+                continue
+            out.append((m.template, compare_with_measurement(m).worst))
+    return out
+
+
+def _print_fit_worst(fits) -> None:
+    """Per family: stairs written, of them AS_MEASURED, and the worst written-versus-measured disagreement."""
+    print()
+    print("fit vs measurement (every value written to the IFC against the measured one; ratio = difference over "
+          "2 sigma + template tolerance, <= 1 agrees)")
+    for fam, rows in fits.items():
+        if not rows:
+            print(f"  {fam:<10} no stair fitted")
+            continue
+        bad = sum(1 for _, t, w in rows if w is not None and not w.agrees)
+        worst = max(((n, t, w) for n, t, w in rows if w is not None), key=lambda r: r[2].ratio, default=None)
+        text = "-" if worst is None else f"{worst[2].ratio:.2f} ({worst[2].text()}; {worst[1]}, {worst[0]})"
+        print(f"  {fam:<10} {len(rows)} stairs, {sum(t == 'AS_MEASURED' for _, t, _ in rows)} AS_MEASURED, "
+              f"{bad} disagreeing; worst {text}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3, help="scenes per family (default 3)")
@@ -129,6 +163,7 @@ def main(argv=None) -> int:
     tallies = {(f, m): FamilyTally() for f in fams for m in methods}
     t_all = time.perf_counter()
     sim_time = {f: 0.0 for f in fams}
+    fits = {f: [] for f in fams}
     for fam in fams:
         t0 = time.perf_counter()
         for case in cases(fam, args.scenes, args):
@@ -146,6 +181,8 @@ def main(argv=None) -> int:
                     print(f"{case.name} {m}: {type(exc).__name__}: {exc}", flush=True)
                     found = []
                 tallies[(fam, m)].add(case, found, time.perf_counter() - t1)
+                if m == "planes":
+                    fits[fam] += [(case.name, t, w) for t, w in _fit_worst(found, case.cloud, labels)]
                 if args.verbose:
                     want = "; ".join("/".join(f"{f.risers}r{'' if f.seen >= 0.5 else '(unseen)'} {f.riser:.3f} "
                                               f"{f.going:.3f} {f.width:.3f}" for f in s.flights) for s in case.stairs)
@@ -163,6 +200,8 @@ def main(argv=None) -> int:
     cells = {c: tallies[c].cells() for c in cols}
     for r in rows:
         print(f"{r:<32}" + "".join(f"{cells[c][r]:>{width}}" for c in cols))
+    if "planes" in methods:
+        _print_fit_worst(fits)
     return 0
 
 

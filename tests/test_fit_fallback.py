@@ -233,3 +233,46 @@ def test_an_as_measured_model_round_trips_and_matches_the_schema():
     jsonschema = pytest.importorskip("jsonschema")
     schema = json.loads((files("scan2ifc") / "schemas" / "stair_model.schema.json").read_text())
     assert list(jsonschema.Draft202012Validator(schema).iter_errors(json.loads(json.dumps(to_dict(m))))) == []
+
+
+def test_a_half_landing_labelled_floor_is_no_storey_level():
+    """A classifier calls a half landing floor: those points lie on the stair's own footprint, the
+    storey floors run on beside it; only the floors beside give levels."""
+    from scan2ifc.constants import Label
+    from scan2ifc.types import PointCloud
+
+    p, levels = _stacked()
+    rng = np.random.default_rng(1)
+    beside = np.c_[rng.uniform(-2.4, -1.6, (2000, 2)) + (0.0, 1.0), rng.choice(levels, 2000)]
+    half = p.landings[0]  # the lower stair's half landing, 9 risers up
+    o = np.asarray(half.outline)
+    on_landing = np.c_[rng.uniform(o.min(0), o.max(0), (2000, 2)), np.full(2000, half.elevation.value)]
+    xyz = np.vstack([beside, on_landing]) + np.c_[np.zeros((4000, 2)), rng.normal(0, 0.002, 4000)]
+    got = floor_levels(PointCloud(xyz), np.full(len(xyz), int(Label.FLOOR), np.uint8), p)
+    assert got == pytest.approx(levels, abs=0.003)
+
+
+def test_a_chain_that_lost_its_first_flight_is_still_cut_at_the_storey():
+    """The chain starts on the lower stair's half landing (its first flight unseen): the part below the
+    storey rises 1.6 m only, but the storey under its foot (the floor at 0.0) is 3.2 m below the cut."""
+    p, levels = _stacked()
+    lost = dataclasses.replace(
+        p, flights=p.flights[1:], bottom_elevation=p.landings[0].elevation,
+        landings=tuple(dataclasses.replace(l, flight_below=l.flight_below - 1, flight_above=l.flight_above - 1)
+                       for l in p.landings[1:]))
+    parts = split_at_storeys(lost, levels)
+    assert [[f.risers for f in part.flights] for part in parts] == [[9], [11, 11]]
+    assert parts[1].bottom_elevation.value == pytest.approx(levels[1])
+    # without the floor under its foot, a 1.6 m part is no storey: not cut
+    assert len(split_at_storeys(lost, levels[1:])) == 1
+
+
+@pytest.mark.parametrize("below_floor, cut", [(0.12, True), (0.18, False)])
+def test_a_storey_landing_a_screed_below_the_floor_is_that_storey(below_floor, cut):
+    """The stairwell's storey landing may lie a floor finish (0.12 m) under the floor beside it; a whole
+    riser (0.18 m) under it, the landing is a step below the storey, not its floor."""
+    p, (bottom, storey, top) = _stacked()
+    parts = split_at_storeys(p, (bottom, storey + below_floor, top))
+    assert len(parts) == (2 if cut else 1)
+    if cut:
+        assert parts[1].bottom_elevation.value == pytest.approx(storey)  # the measured landing, not the floor

@@ -6,7 +6,11 @@ each on its own ``IfcBuildingStorey``. The storey levels come from the floors
 beside the stairwell (:func:`floor_levels`: the Floor-labelled points around
 the stair's plan footprint, clustered by elevation); a measured landing flush
 with one of them (within ``tolerance``) is that storey's floor, and the stair is
-cut there (:func:`split_at_storeys`). The landing itself belongs to neither
+cut there (:func:`split_at_storeys`). The tolerance is less than a riser but
+more than a screed: a stairwell's storey landing may lie a floor finish below
+the corridor beside it (the public Revit "Office Building" has its stairwell
+landings 0.12 m under the 0.12 m screed of the floors around them), and a
+landing a whole riser off the floor is a step, not the floor. The landing itself belongs to neither
 part: it is the storey's floor, the top of the part below and the bottom of the
 part above. A cut must leave each part at least ``min_storey_height`` high, so
 that a half landing a classifier took for floor does not cut a storey in two.
@@ -60,7 +64,7 @@ def floor_levels(cloud: PointCloud, labels: np.ndarray | None, params: StairPara
     """Elevations of the floors beside the stairwell, bottom to top.
 
     Floor-labelled points within ``buffer`` (metres, in plan) of the stair's
-    footprint, split into levels where their sorted elevations jump by more
+    footprint but not on it (the stair's own landings are no storey floor), split into levels where their sorted elevations jump by more
     than ``gap``; a level needs ``min_points`` points; its elevation is the
     median. Without labels there is no floor to read: ``()``.
     """
@@ -70,10 +74,14 @@ def floor_levels(cloud: PointCloud, labels: np.ndarray | None, params: StairPara
     floor = np.flatnonzero(np.asarray(labels) == int(Label.FLOOR))
     if not len(floor):
         return ()
-    foot = _footprint(params, min(0.25, buffer / 2))
+    step = min(0.25, buffer / 2)
+    foot = _footprint(params, step)
     xyz = cloud.xyz[floor]
     d, _ = cKDTree(foot).query(xyz[:, :2], k=1, distance_upper_bound=buffer)
-    z = np.sort(xyz[np.isfinite(d), 2])
+    # beside the stairwell, not on the stair: Floor-labelled points on its own landings and treads (a
+    # classifier calls a half landing floor) are no storey; a storey's floor runs on past the stair
+    # (within the samples' half diagonal of one is on the footprint)
+    z = np.sort(xyz[np.isfinite(d) & (d > 0.75 * step), 2])
     if not len(z):
         return ()
     cuts = np.flatnonzero(np.diff(z) > gap) + 1
@@ -82,7 +90,7 @@ def floor_levels(cloud: PointCloud, labels: np.ndarray | None, params: StairPara
 
 
 def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (), *,
-                     tolerance: float = 0.05, min_storey_height: float = 2.0) -> tuple[StairParameters, ...]:
+                     tolerance: float = 0.15, min_storey_height: float = 2.0) -> tuple[StairParameters, ...]:
     """The stair cut at every landing flush with a storey level: one part per storey pair.
 
     Parameters
@@ -91,8 +99,8 @@ def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (
     storey_levels : elevations of the floors beside the stairwell (:func:`floor_levels`),
         metres; none: the stair is returned whole.
     tolerance : a landing within this of a storey level is that storey's floor (metres).
-    min_storey_height : each part rises at least this much (metres); a cut that would
-        leave less is not made.
+    min_storey_height : each storey is at least this high (metres): a cut less than this above the
+        storey level under the stair's foot (or the foot itself) or below the stair's top is not made.
 
     Returns
     -------
@@ -117,7 +125,10 @@ def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (
             flush.append((z, l))
     flush.sort(key=lambda x: x[0])
     cuts = []
-    below = bottom
+    # the storey the stair stands on: the floor under its foot (a chain that lost its first
+    # flights starts on a half landing, and the part below a cut is still a storey high)
+    below = max((s for s in levels if s <= bottom + tolerance), default=bottom)
+    below = min(below, bottom)
     for z, l in flush:
         # each part at least a storey high: the one below this cut, and the rest above it
         if z - below >= min_storey_height and top - z >= min_storey_height:
