@@ -120,9 +120,9 @@ def _fit_worst(found, cloud, labels):
             try:
                 m = fit_template(part)
             except Exception as exc:  # a benchmark reports a failed fit, never crashes on it
-                out.append((f"error {type(exc).__name__}", None))
+                out.append((f"error {type(exc).__name__}", None, float(part.bottom_elevation.value)))
                 continue
-            out.append((m.template, compare_with_measurement(m).worst))
+            out.append((m.template, compare_with_measurement(m).worst, float(part.bottom_elevation.value)))
     return out
 
 
@@ -182,7 +182,13 @@ def main(argv=None) -> int:
                     found = []
                 tallies[(fam, m)].add(case, found, time.perf_counter() - t1)
                 if m == "planes":
-                    fits[fam] += [(case.name, t, w) for t, w in _fit_worst(found, case.cloud, labels)]
+                    got = _fit_worst(found, case.cloud, labels)
+                    fits[fam] += [(case.name, t, w) for t, w, _ in got]
+                    if fam.startswith("ifc"):  # one IfcStair per storey pair: the parts and their storeys
+                        want = sorted(s.flights[0].start[2] for s in case.stairs if s.flights)
+                        print(f"{case.name}: {len(want)} stairs from {', '.join(f'{z:.2f}' for z in want)}; "
+                              f"{len(got)} written from {', '.join(f'{z:.2f}' for *_, z in sorted(got, key=lambda g: g[2]))}",
+                              flush=True)
                 if args.verbose:
                     want = "; ".join("/".join(f"{f.risers}r{'' if f.seen >= 0.5 else '(unseen)'} {f.riser:.3f} "
                                               f"{f.going:.3f} {f.width:.3f}" for f in s.flights) for s in case.stairs)
