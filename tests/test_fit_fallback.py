@@ -276,3 +276,30 @@ def test_a_storey_landing_a_screed_below_the_floor_is_that_storey(below_floor, c
     assert len(parts) == (2 if cut else 1)
     if cut:
         assert parts[1].bottom_elevation.value == pytest.approx(storey)  # the measured landing, not the floor
+
+
+def _upper_from_below():
+    """The upper stair of the stack measured from the lower one's last tread: one riser and one going more
+    below the storey floor (stacked stairs overlap in plan)."""
+    p, (bottom, storey, top) = _stacked()
+    f = p.flights[2]
+    h, g = f.riser_heights[0], f.goings[0]
+    start = (f.start[0] - g * f.direction[0], f.start[1] - g * f.direction[1], storey - h)
+    longer = dataclasses.replace(f, risers=f.risers + 1, treads=f.treads + 1, riser_heights=(h,) + f.riser_heights,
+                                 goings=(g,) + f.goings, start=start)
+    landings = tuple(dataclasses.replace(l, flight_below=0, flight_above=1) for l in p.landings[2:])
+    upper = dataclasses.replace(p, flights=(longer, p.flights[3]), landings=landings,
+                                bottom_elevation=Measured(storey - h, 0.002, 100))
+    return upper, f, (bottom, storey, top)
+
+
+def test_a_stair_measured_from_the_tread_below_its_storey_starts_on_the_storey():
+    upper, f, levels = _upper_from_below()
+    (part,) = split_at_storeys(upper, levels)
+    got = part.flights[0]
+    assert got.risers == f.risers and got.riser_heights == f.riser_heights and got.goings == f.goings
+    assert np.allclose(got.start, f.start) and part.bottom_elevation.value == pytest.approx(levels[1])
+    assert fit_template(part).template == "HALF_TURN_STAIR_LEFT"
+    # its foot on a floor (a level there): the riser is the stair's own
+    (kept,) = split_at_storeys(upper, (*levels, upper.bottom_elevation.value))
+    assert kept.flights[0].risers == f.risers + 1

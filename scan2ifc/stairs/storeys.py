@@ -111,7 +111,10 @@ def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (
     check_param(tolerance >= 0, "tolerance", func, "a float in [0, inf)", tolerance)
     check_param(min_storey_height >= 0, "min_storey_height", func, "a float in [0, inf)", min_storey_height)
     levels = sorted(float(z) for z in storey_levels)
-    if not levels or len(params.flights) < 2:
+    if not levels:
+        return (params,)
+    params = _foot_on_storey(params, levels, tolerance)
+    if len(params.flights) < 2:
         return (params,)
     bottom, top = _ends(params)
     # landings flush with a storey level, bottom to top
@@ -121,7 +124,8 @@ def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (
         if fb is None or fa is None or fa != fb + 1 or not 0 <= fb < len(params.flights) - 1:
             continue
         z = float(l.elevation.value)
-        if any(abs(z - s) <= tolerance for s in levels):
+        riser = min(params.flights[fb].riser_height.value, params.flights[fa].riser_height.value)
+        if any(abs(z - s) <= _flush(tolerance, riser) for s in levels):
             flush.append((z, l))
     flush.sort(key=lambda x: x[0])
     cuts = []
@@ -148,6 +152,60 @@ def split_at_storeys(params: StairParameters, storey_levels: Sequence[float] = (
     log.info("%s: cut at %d storey level(s) into %d stairs (%s m)", params.name or "stair", len(cuts), len(parts),
              ", ".join(f"{float(l.elevation.value):.3f}" for l in cuts))
     return tuple(parts)
+
+
+#: a landing or tread flush with a floor lies within this share of a riser of it (and within the
+#: tolerance): a floor finish above the landing is less than a riser, a whole riser off is a step
+FLUSH_SHARE = 0.75
+#: at most this many risers below a storey's floor can be what the chain took from below it
+MAX_FOOT_RISERS = 2
+
+
+def _flush(tolerance: float, riser: float) -> float:
+    return min(tolerance, FLUSH_SHARE * riser) if riser > 0 else tolerance
+
+
+def _foot_on_storey(params: StairParameters, levels: Sequence[float], tolerance: float) -> StairParameters:
+    """The stair from the storey its first flight leaves, when its measured foot is on no floor.
+
+    Stacked stairs overlap in plan: the chain of the upper one may start on the
+    lower one's last tread, or on the underside of its own first landing,
+    one or two risers below the storey's floor. When the foot is flush with
+    no floor beside the stairwell and a tread of the first flight, at most
+    ``MAX_FOOT_RISERS`` up, is flush with one, the risers below that tread are not this stair's.
+    """
+    if not params.flights:
+        return params
+    f = params.flights[0]
+    if len(f.riser_heights) != f.risers or len(f.goings) != f.treads:
+        return params
+    z0, h = float(f.start[2]), float(f.riser_height.value)
+    tol = _flush(tolerance, h)
+    if any(abs(z0 - s) <= tol for s in levels):
+        return params
+    tops = z0 + np.cumsum(f.riser_heights)
+    for k in range(1, min(MAX_FOOT_RISERS, f.treads - 1) + 1):
+        if any(abs(tops[k - 1] - s) <= tol for s in levels):
+            return _without_first_risers(params, k)
+    return params
+
+
+def _without_first_risers(params: StairParameters, k: int) -> StairParameters:
+    f = params.flights[0]
+    d = np.asarray(f.direction, float)[:2]
+    d = d / (np.linalg.norm(d) or 1.0)
+    run, rise = float(sum(f.goings[:k])), float(sum(f.riser_heights[:k]))
+    start = (f.start[0] + run * d[0], f.start[1] + run * d[1], f.start[2] + rise)
+    hs, gs = f.riser_heights[k:], f.goings[k:]
+    trimmed = dataclasses.replace(
+        f, risers=f.risers - k, treads=f.treads - k, riser_heights=hs, goings=gs, start=start,
+        riser_height=dataclasses.replace(f.riser_height, value=float(np.mean(hs)), residual=float(np.std(hs))),
+        going=dataclasses.replace(f.going, value=float(np.mean(gs))) if gs else f.going,
+    )
+    log.info("%s: the first %d riser(s) lie below the storey floor at %.3f m: not this stair's", params.name or "stair",
+             k, start[2])
+    return dataclasses.replace(params, flights=(trimmed,) + params.flights[1:],
+                               bottom_elevation=dataclasses.replace(params.bottom_elevation, value=float(start[2])))
 
 
 def _ends(params: StairParameters) -> tuple[float, float]:
