@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from helpers.stair_scenes import make_scene
 
 from scan2ifc.stairs import estimate_up, extract_stairs, level_cloud
@@ -80,3 +81,50 @@ def test_camera_frame_is_told_from_a_station_whatever_the_frame_axes():
     x = tls.xyz - tls.offset
     beside = x - x.min(axis=0) + [2.0, -np.ptp(x[:, 1]) / 2, -1.0]
     assert not is_camera_frame(PointCloud(beside))
+
+
+def _foot_frame(seed, stair_type="straight", turn="left"):
+    from scan2ifc.synth import simulate
+
+    scan = simulate(mode="rgbd", camera="foot", frame="sensor", n_points=120_000, stair_type=stair_type, turn=turn,
+                    seed=seed, variety=True)
+    pose = np.asarray(scan.truth["scene"]["sensor_pose"])
+    cloud = scan.cloud
+    cloud = PointCloud(cloud.xyz, {k: v for k, v in cloud.attributes.items() if k != "label"}, cloud.offset)
+    return cloud, pose[:3, :3].T @ np.array([0.0, 0.0, 1.0]), scan.stairs[0].flights[0]
+
+
+def test_imu_levels_a_frame_of_known_tilt(tmp_path):
+    from scan2ifc.io.imu import IMU_TO_CAMERA, read_imu
+    from scan2ifc.stairs.level import imu_up, level_with_imu
+
+    cloud, true_up, _ = _foot_frame(171)
+    # the reading an IMU on the camera gives (x forward, y left, z up), 2 degrees off
+    side = np.cross(true_up, [1.0, 0.0, 0.0])
+    off = math.cos(math.radians(2.0)) * true_up + math.sin(math.radians(2.0)) * side / np.linalg.norm(side)
+    acc = 980.0 * (IMU_TO_CAMERA.T @ off)
+    p = tmp_path / "frame_imu.txt"
+    p.write_text("Euler[0-2],Acc[0-2]\n0,0,0," + ",".join(f"{a:.4f}" for a in acc) + ",\n")
+    reading = read_imu(p)
+    up, axes = imu_up(cloud, reading)
+    assert axes == "camera"
+    assert math.degrees(math.acos(np.clip(up @ true_up, -1, 1))) == pytest.approx(2.0, abs=0.01)
+    levelled, R = level_with_imu(cloud, reading)
+    assert np.allclose(R @ up, [0.0, 0.0, 1.0], atol=1e-9)
+    # as a prior, the floor and treads take the 2 degrees out
+    _, R = level_with_imu(cloud, reading, refine=True)
+    assert math.degrees(math.acos(np.clip((R @ true_up)[2], -1, 1))) < 0.5
+
+
+def test_frame_between_walls_is_measured_on_the_floor_not_a_side_wall():
+    # at this flight's foot a side wall shows more points than the floor, and "auto" levels on it:
+    # the extraction tries the next plane family and measures the flight there
+    from scan2ifc.stairs.level import estimate_up
+
+    cloud, true_up, flight = _foot_frame(103)
+    assert abs(float(estimate_up(cloud, None, up_hint="auto") @ true_up)) < 0.1
+    stairs = extract_stairs(cloud, None)
+    assert len(stairs) == 1
+    f = stairs[0].flights[0]
+    assert f.riser_height.value == pytest.approx(flight.riser_height.value, abs=0.005)
+    assert f.going.value == pytest.approx(flight.going.value, abs=0.005)

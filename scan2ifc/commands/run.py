@@ -35,6 +35,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--material", choices=["auto", "concrete", "steel", "timber"],
                         help="the stair's material in the IFC (default auto: concrete on a waist slab, steel "
                              "for stringers with open risers; the [ifc] material setting)")
+    parser.add_argument("--imu", metavar="IMU.txt",
+                        help="a depth frame's IMU reading (e.g. 0001_imu.txt: a header line, then Euler, Acc, ... "
+                             "values): its gravity levels the frame (the stair's own treads then refine it)")
+    parser.add_argument("--imu-axes", choices=("auto", "camera", "x-down"), default="auto",
+                        help="the frame's axes for --imu: camera (x right, y down, z forward), x-down (already "
+                             "turned by the IMU, as the stair-perception tool writes them); default auto")
     add_read_arguments(parser)
 
 
@@ -51,7 +57,7 @@ def inputs(args) -> list:
     """Every file this run reads."""
 
     template = args.template if args.template and Path(args.template).is_file() else None
-    return [args.scan, args.config, args.model, template, args.into]
+    return [args.scan, args.config, args.model, template, args.into, args.imu]
 
 
 def run(args) -> int:
@@ -65,8 +71,11 @@ def run(args) -> int:
 
         config = load_config(config, {"ifc": {"material": args.material}})
     check_outputs(inputs(args), outputs(args))
+    scan = args.scan
+    if args.imu:
+        scan, config = _imu_levelled(args, config)
     result = run_pipeline(
-        args.scan,
+        scan,
         args.output,
         config=config,
         model=args.model,
@@ -91,3 +100,22 @@ def run(args) -> int:
     )
     # the model is written either way; a failing code check is information, not a crash
     return 0 if not failed or not args.codes else 1
+
+
+def _imu_levelled(args, config):
+    """The scan, read, and the configuration with the IMU's up as the levelling's hint."""
+    from ..io import read
+    from ..io.imu import read_imu
+    from ..io.options import read_kwargs
+    from ..pipeline import load_config
+    from ..stairs.level import imu_up
+
+    cloud = read(args.scan, **read_kwargs(args))
+    up, _ = imu_up(cloud, read_imu(args.imu), args.imu_axes)
+    if not isinstance(config, dict):  # a pipeline.toml or none: its settings, with the IMU's over them
+        config = load_config(config, None)
+    # (the IMU's up as it is: an unlabelled frame's stair is then measured in its own treads' frame anyway,
+    # and a refinement on every horizontal surface of a cluttered frame can move it off the stair's)
+    config["level"]["up_hint"] = [float(v) for v in up]
+    config["level"]["refine"] = False
+    return cloud, config

@@ -61,7 +61,7 @@ from ..io import read
 from ..progress import progress
 from ..types import SCHEMA_VERSION, PointCloud, StairParameters, to_dict
 from .instances import find_stair_instances, regrow_instance
-from .level import level_cloud, rotation_between
+from .level import is_camera_frame, level_cloud, rotation_between, up_candidates
 from .measure.chain import stair_up
 from .measure.planes import measure_planes
 from .measure.settings import METHODS, ExtractionSettings, settings_from, with_settings
@@ -212,6 +212,8 @@ def _extract_unlabelled(cloud: PointCloud, method: str, s: ExtractionSettings, m
     """Up to ``max_stairs`` stairs of a levelled cloud without labels (a raw RGB-D frame)."""
     everything = np.arange(len(cloud))
     result = measure_planes(cloud, None, everything, s, strict=True, max_stairs=max_stairs)
+    if not result.stairs and is_camera_frame(cloud):
+        cloud, result = _other_ups(cloud, s, max_stairs, result)
     if result.stairs:
         # an RGB-D frame is levelled on its floor; the stair may stand a degree
         # or two off it (sensor distortion, a sloped floor): measure the stair
@@ -230,6 +232,23 @@ def _extract_unlabelled(cloud: PointCloud, method: str, s: ExtractionSettings, m
                 log.warning("%s", exc)
         return out
     return [_renamed(st, f"stair {i + 1}") for i, st in enumerate(result.stairs)]
+
+
+def _other_ups(cloud: PointCloud, s: ExtractionSettings, max_stairs: int, result):
+    """A frame levelled on the wrong plane family (at the foot of a flight between
+    walls a side wall can show more points than the floor) measured again on the
+    next candidate up directions; the first on which a stair is found wins."""
+    everything = np.arange(len(cloud))
+    for up in up_candidates(cloud):
+        if abs(float(up[2])) > math.cos(0.35):  # the level it was measured on already
+            continue
+        rot = rotation_between(up, [0.0, 0.0, 1.0])
+        turned = cloud.with_xyz((cloud.xyz - cloud.offset) @ rot.T + cloud.offset)
+        found = measure_planes(turned, None, everything, s, strict=True, max_stairs=max_stairs)
+        if found.stairs:
+            log.info("levelled again on another plane family (up %s): a stair found there", np.round(up, 3).tolist())
+            return turned, found
+    return cloud, result
 
 
 def _renamed(s: StairParameters, name: str) -> StairParameters:

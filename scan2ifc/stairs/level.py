@@ -15,7 +15,7 @@ import logging
 import numpy as np
 
 from ..constants import Label
-from ..errors import check_param
+from ..errors import ParameterError, check_param
 from ..types import PointCloud
 from .geometry import estimate_normals, voxel_thin
 
@@ -192,11 +192,12 @@ def is_camera_frame(cloud: PointCloud, max_points: int = 200_000, seed: int = 0)
     return _camera_frame(xyz + np.asarray(cloud.offset, float))
 
 
-def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> np.ndarray:
-    """Up from scratch: among the dominant normal directions, the one whose
-    biggest plane is the lowest of its planes (the floor). With a
-    ``viewpoint`` (the sensor of an RGB-D frame, at its coordinate origin),
-    the sensor must be above that floor, which settles the sign."""
+def _up_candidates(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> list:
+    """The dominant normal directions as up candidates, best first: ``[(score, up)]``.
+    A direction scores by its biggest plane times the share of the points above
+    that plane (the floor carries the scene). With a ``viewpoint`` (the sensor of
+    an RGB-D frame, at its coordinate origin), the sensor must be above that
+    plane, which settles the sign."""
     from scipy.cluster.vq import kmeans2
 
     both = np.vstack([normals, -normals])
@@ -205,7 +206,7 @@ def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewp
     centres, _ = kmeans2(sample, 8, seed=0, minit="++")
     centres = centres[np.linalg.norm(centres, axis=1) > 0.5]
     centres /= np.linalg.norm(centres, axis=1, keepdims=True)
-    best, best_score = np.array([0.0, 0.0, 1.0]), -1.0
+    out = []
     for c in centres:
         c, support = _refine_up(normals, c)
         if support < 50:
@@ -215,14 +216,46 @@ def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewp
         allz = xyz @ c
         hist, edges = np.histogram(e, bins=np.arange(e.min(), e.max() + 2 * bin_size, bin_size))
         peak = edges[int(hist.argmax())]
-        # the floor carries the scene: almost everything lies above it
         above = float(np.mean(allz >= peak - 0.05))
         score = hist.max() * above
         if viewpoint is not None and float(viewpoint @ c) < peak:
             score *= 0.01  # a camera looks down at the floor, not up from under it
-        if score > best_score:
-            best, best_score = c, score
-    return best
+        out.append((float(score), c))
+    out.sort(key=lambda sc: -sc[0])
+    return out
+
+
+def _auto_up(xyz: np.ndarray, normals: np.ndarray, bin_size: float = 0.01, viewpoint=None) -> np.ndarray:
+    """Up from scratch: among the dominant normal directions, the one whose
+    biggest plane is the lowest of its planes (the floor); see :func:`_up_candidates`."""
+    found = _up_candidates(xyz, normals, bin_size, viewpoint)
+    return found[0][1] if found else np.array([0.0, 0.0, 1.0])
+
+
+def up_candidates(cloud: PointCloud, *, voxel: float = 0.03, k_normals: int = 16, max_points: int = 200_000,
+                  seed: int = 0, min_angle: float = 0.35) -> list[np.ndarray]:
+    """Up directions a raw frame may have, best first ((3,) unit vectors in the cloud's frame).
+
+    The first is what ``up_hint="auto"`` levels on. At the foot of a flight
+    between walls a side wall can outweigh the floor in view: the others are the
+    next dominant plane families (each at least ``min_angle`` radians from those
+    before it), for an extraction that finds no stair on the first to try.
+    """
+    xyz = cloud.xyz
+    if len(xyz) > max_points:
+        xyz = xyz[np.random.default_rng(seed).choice(len(xyz), max_points, replace=False)]
+    pts, _ = voxel_thin(xyz - cloud.offset, voxel)
+    if len(pts) < 30:
+        return []
+    normals, flatness = estimate_normals(pts, k=k_normals)
+    flat = flatness > 0.8
+    sensor = -np.asarray(cloud.offset, float)
+    near = np.linalg.norm(np.median(pts[flat], axis=0) - sensor) < 15.0
+    out: list[np.ndarray] = []
+    for _, c in _up_candidates(pts[flat], normals[flat], viewpoint=sensor if near else None):
+        if all(abs(float(c @ u)) < np.cos(min_angle) for u in out):
+            out.append(c)
+    return out
 
 
 def estimate_up(
@@ -235,6 +268,7 @@ def estimate_up(
     k_normals: int = 16,
     max_points: int = 200_000,
     seed: int = 0,
+    refine: bool = True,
 ) -> np.ndarray:
     """The up direction of a scan, (3,) unit vector in the cloud's frame.
 
@@ -247,7 +281,15 @@ def estimate_up(
         Radians; normals farther than this from the hint are not horizontal surfaces.
     voxel : float
         Thinning before the normals (metres); the fit needs directions, not detail.
+    refine : bool
+        With a vector hint: refine it on the horizontal surfaces (a prior, e.g. an
+        IMU's gravity) or, ``False``, take it as the up direction itself.
     """
+    if not isinstance(up_hint, str) and not refine:
+        hint = np.asarray(up_hint, float)
+        check_param(hint.shape == (3,) and np.linalg.norm(hint) > 0, "up_hint", "estimate_up",
+                    '"z", "auto" or a non-zero 3-vector', up_hint)
+        return hint / np.linalg.norm(hint)
     check_param(max_tilt > 0 and max_tilt < np.pi / 2, "max_tilt", "estimate_up", "a float in (0, pi/2)", max_tilt)
     # (the sample is drawn before the offset is taken off: on tens of millions
     # of points the full-size temporaries cost more than the estimate itself)
@@ -278,6 +320,12 @@ def estimate_up(
         # an RGB-D frame in the camera's axes (z the optical axis): "z" cannot be meant
         log.info("the points lie in a camera's field of view: levelling on the floor instead of z")
         up_hint = "auto"
+    if (isinstance(up_hint, str) and up_hint == "z" and labels is not None and len(normals) >= 100
+            and float(np.mean(np.abs(normals[:, 2]) >= np.cos(max_tilt))) < 0.5):
+        # labelled, yet most of its floor and tread surfaces stand far from level in z: a labelled depth
+        # frame in the camera's axes (z the optical axis, the risers facing it), not a tilted survey
+        log.info("most floor and tread surfaces are far from horizontal in z: levelling on the floor instead")
+        up_hint = "auto"
     if isinstance(up_hint, str) and up_hint == "auto":
         # an RGB-D frame is in sensor coordinates: its origin is the camera
         near = np.linalg.norm(np.median(pts, axis=0) - sensor) < 15.0
@@ -306,6 +354,7 @@ def level_cloud(
     voxel: float = 0.03,
     k_normals: int = 16,
     seed: int = 0,
+    refine: bool = True,
 ) -> tuple[PointCloud, np.ndarray]:
     """Rotate a cloud so that its floors and treads are horizontal (z up).
 
@@ -317,8 +366,8 @@ def level_cloud(
     cloud : PointCloud
     labels : (n,) class codes, optional
         When given, only Floor and Stair points vote for the up direction.
-    up_hint, max_tilt, voxel, k_normals, seed
-        See :func:`estimate_up`.
+    up_hint, max_tilt, voxel, k_normals, seed, refine
+        See :func:`estimate_up`; ``up_hint`` may be an IMU's up (:func:`imu_up`).
     min_tilt : float
         Radians; a smaller estimated tilt counts as level and returns the identity
         (a levelled scan is not rotated by its own noise).
@@ -335,7 +384,8 @@ def level_cloud(
     """
     if labels is None:
         labels = cloud.labels
-    up = estimate_up(cloud, labels, up_hint=up_hint, max_tilt=max_tilt, voxel=voxel, k_normals=k_normals, seed=seed)
+    up = estimate_up(cloud, labels, up_hint=up_hint, max_tilt=max_tilt, voxel=voxel, k_normals=k_normals, seed=seed,
+                     refine=refine)
     tilt = float(np.arccos(np.clip(up[2], -1.0, 1.0)))
     if tilt < min_tilt:
         return cloud, np.eye(3)
@@ -347,3 +397,66 @@ def level_cloud(
     if cloud.normals is not None:
         out = out.with_attributes(normals=(np.asarray(cloud.normals, float) @ rot.T).astype(cloud.normals.dtype))
     return out, rot
+
+
+def view_axis(cloud: PointCloud, max_points: int = 200_000, seed: int = 0) -> np.ndarray:
+    """The mean viewing direction of a sensor-centred frame, (3,) unit vector: nearly
+    the optical axis of a depth image whose pixels are (nearly) all valid."""
+    xyz = cloud.xyz
+    if len(xyz) > max_points:
+        xyz = xyz[np.random.default_rng(seed).choice(len(xyz), max_points, replace=False)]
+    r = np.linalg.norm(xyz, axis=1)
+    d = xyz[r > 0] / r[r > 0, None]
+    axis = d.mean(axis=0) if len(d) else np.array([0.0, 0.0, 1.0])
+    return axis / max(float(np.linalg.norm(axis)), 1e-12)
+
+
+def imu_up(cloud: PointCloud, reading, axes: str = "auto") -> tuple[np.ndarray, str]:
+    """The up direction an IMU reading gives for a depth frame, in the cloud's frame.
+
+    Parameters
+    ----------
+    reading : :class:`scan2ifc.io.imu.ImuReading`
+    axes : "auto", "camera" or "x-down"
+        The cloud's axes (see :meth:`~scan2ifc.io.imu.ImuReading.up`). ``"auto"``:
+        ``"camera"`` when the points' mean viewing direction lies within 30 degrees
+        of +z (the optical axis); ``"x-down"`` when it lies as far below the plane
+        normal to x as the reading's pitch (within 10 degrees): the recording tool
+        already turned the frame with this reading.
+
+    Returns
+    -------
+    up : (3,) unit vector
+    axes : the axes used
+    """
+    if axes == "auto":
+        axis = view_axis(cloud)
+        pitch = reading.pitch_roll[0]
+        if axis[2] > np.cos(np.radians(30.0)):
+            axes = "camera"
+        elif abs(np.degrees(np.arcsin(np.clip(axis[0], -1.0, 1.0))) - pitch) < 10.0:
+            axes = "x-down"
+        else:
+            raise ParameterError(
+                f"{cloud.source or 'cloud'}: cannot tell the cloud's axes from its points (view axis "
+                f"{np.round(axis, 2).tolist()}, the IMU's pitch {pitch:.1f} degrees); give them "
+                "(camera: x right, y down, z forward; x-down: already turned by the IMU, x down)")
+    return reading.up(axes), axes
+
+
+def level_with_imu(cloud: PointCloud, reading, *, axes: str = "auto", refine: bool = False,
+                   **options) -> tuple[PointCloud, np.ndarray]:
+    """Level a depth frame with the IMU reading taken with it (:func:`scan2ifc.io.imu.read_imu`).
+
+    ``refine=False`` (the default) levels on the IMU alone; the extraction of an
+    unlabelled frame then measures the stair in its own treads' frame, with the
+    IMU's level as the start that a side wall cannot take over. ``refine=True``
+    takes the IMU's up as a prior that every horizontal surface refines (within
+    ``max_tilt``). The other options are :func:`level_cloud`'s.
+
+    >>> from scan2ifc.io.imu import read_imu                               # doctest: +SKIP
+    >>> levelled, R = level_with_imu(read("0001_cloud.pcd"), read_imu("0001_imu.txt"))  # doctest: +SKIP
+    """
+    up, used = imu_up(cloud, reading, axes)
+    log.info("levelling on the IMU's gravity (%s axes): up %s", used, np.round(up, 4).tolist())
+    return level_cloud(cloud, None, up_hint=up, refine=refine, **options)
