@@ -103,3 +103,17 @@ def test_kinect_frame_levelled_with_its_imu():
     assert f.risers == 5 and f.treads == 4
     assert np.all(np.abs(np.array(f.goings) - DEPTHS) < 0.015)
     assert np.all(np.abs(np.array(f.riser_heights[1:4]) - HEIGHTS[1:]) < 0.01)
+
+
+def test_kinect_frame_with_imu_on_the_command_line(tmp_path):
+    import json
+
+    from scan2ifc.cli import main
+
+    out = tmp_path / "stair.ifc"
+    params = tmp_path / "stair.json"
+    rc = main([str(shared_file("stair-perception-kinect2", "0001_cloud.pcd")), "--imu",
+               str(shared_file("stair-perception-kinect2", "0001_imu.txt")), "-o", str(out), "--json", str(params), "-q"])
+    assert rc == 0 and out.is_file()
+    flights = [f for s in json.loads(params.read_text())["stairs"] for f in s["flights"]]
+    assert len(flights) == 1 and flights[0]["risers"] == 5

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from helpers.stair_scenes import make_scene
 
+from scan2ifc.errors import ParameterError
 from scan2ifc.stairs import estimate_up, extract_stairs, level_cloud
 from scan2ifc.stairs.level import rotation_between
 from scan2ifc.types import PointCloud
@@ -114,6 +115,10 @@ def test_imu_levels_a_frame_of_known_tilt(tmp_path):
     # as a prior, the floor and treads take the 2 degrees out
     _, R = level_with_imu(cloud, reading, refine=True)
     assert math.degrees(math.acos(np.clip((R @ true_up)[2], -1, 1))) < 0.5
+    # turned a quarter about x, the frame is in neither convention: said so, not levelled at random
+    quarter, _ = _tilt(cloud, (1.0, 0.0, 0.0), 90.0)
+    with pytest.raises(ParameterError, match="cannot tell the cloud's axes"):
+        imu_up(quarter, reading)
 
 
 def test_frame_between_walls_is_measured_on_the_floor_not_a_side_wall():
