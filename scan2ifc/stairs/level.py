@@ -335,7 +335,12 @@ def estimate_up(
     hint = np.array([0.0, 0.0, 1.0]) if (isinstance(up_hint, str) and up_hint == "z") else np.asarray(up_hint, float)
     if hint.shape != (3,) or not np.linalg.norm(hint) > 0:
         check_param(False, "up_hint", "level_cloud", '"z", "auto" or a non-zero 3-vector', up_hint)
-    hint = hint / np.linalg.norm(hint)
+    return _refined_hint(hint / np.linalg.norm(hint), normals, all_pts, all_normals, max_tilt=max_tilt, voxel=voxel)
+
+
+def _refined_hint(hint, normals, all_pts, all_normals, *, max_tilt: float, voxel: float) -> np.ndarray:
+    """The hint refined on the flat normals within ``max_tilt`` of it, then on plane fits to the
+    horizontal surfaces' positions; the hint itself when too few surfaces are horizontal."""
     up, support = _refine_up(normals, hint, angles=(max_tilt, 0.2, 0.08, 0.04))
     if support < 20:
         log.info("too few horizontal surfaces to estimate the up direction; keeping the hint")
