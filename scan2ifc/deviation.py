@@ -7,7 +7,8 @@ a union of prisms, each an extruded polygon with every face tagged with the
 element it belongs to:
 
 * a straight flight: its stepped side profile (treads, risers, nosings and the
-  waist below, as the IFC writer draws it) extruded over the width;
+  waist below, as the IFC writer draws it) extruded over the width; a tread's
+  nosing (its front face and underside) counts with the riser below it;
 * a winder flight: one prism per wedge tread (the writer's wedges);
 * a landing: its outline extruded down by its thickness;
 * the floors the stair starts from and arrives at: a slab ``floor_depth`` deep
@@ -278,7 +279,9 @@ def flight_profile(f: FlightModel, face, k: int) -> tuple[np.ndarray, np.ndarray
         tread, riser = face("tread", k, i), face("riser", k, i)
         if f.nosing > 0:
             pts += [(u - f.nosing, i * h), (u - f.nosing, i * h - tn), (u, i * h - tn)]
-            tags += [tread, tread, riser]  # top, the nosing's front, its underside
+            # top, the nosing's front, its underside: the scan sees the nosing as the top of the riser's
+            # face, and a tread's own statistics stay those of its walking surface, nosing or none
+            tags += [tread, riser, riser]
         else:
             pts.append((u, i * h))
             tags.append(tread)

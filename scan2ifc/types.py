@@ -177,6 +177,9 @@ class Flight:
 
     riser_heights : every riser's height, bottom to top (len == risers).
     goings : every going, nosing to nosing, bottom to top (len == treads).
+    nosing : how far a tread's front edge stands proud of the riser face below it
+        (metres, + over the riser), from the risers whose face and tread above were
+        both seen; None when none was.
     """
 
     risers: int
@@ -191,6 +194,7 @@ class Flight:
     end: Point3
     winder: bool = False
     open_risers: bool = False
+    nosing: Measured | None = None
 
     @property
     def rise(self) -> float:

@@ -219,8 +219,10 @@ def test_clean_simulated_scan_deviates_by_its_noise_and_a_moved_tread_is_found()
     p = cloud.xyz - s
     u, w, z = p @ d, p @ n, p[:, 2]
     k = 5
-    on = (labels == 55) & (u > (k - 1) * truth.goings[0]) & (u < k * truth.goings[0]) & (np.abs(w) < truth.width.value / 2) \
-        & (np.abs(z - sum(truth.riser_heights[:k])) < 0.012)
+    # the tread's walking surface: from its front edge (range noise spreads it a few millimetres
+    # past the riser line below) to the riser above
+    on = (labels == 55) & (u > (k - 1) * truth.goings[0] - 0.01) & (u < k * truth.goings[0]) \
+        & (np.abs(w) < truth.width.value / 2) & (np.abs(z - sum(truth.riser_heights[:k])) < 0.012)
     assert on.sum() > 100
     xyz = cloud.xyz.copy()
     xyz[on, 2] += 0.02

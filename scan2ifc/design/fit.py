@@ -48,18 +48,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import ParameterError, check_param
-from ..types import FlightModel, LandingModel, StairModel, StairParameters
+from ..types import StairModel, StairParameters
 from .agreement import COVERAGE, Disagreement, FitAgreement, _unit, _with_agreement, compare_with_measurement
+from .measured import AS_MEASURED, model_from_measurement
 from .residuals import _bound_and_guess_notes, _residuals, _riser_points
 from .templates import StairTemplate, left_of, load_template, load_templates
 
 log = logging.getLogger(__name__)
-
-#: the template name of a stair written flight by flight as it was measured
-AS_MEASURED = "AS_MEASURED"
-
-#: plan area (m2) below which a measured landing is written as no slab at all
-MIN_LANDING_AREA = 0.01
 
 
 def measured_turns(params: StairParameters) -> tuple[int, ...]:
@@ -112,7 +107,9 @@ def fit_template(
         every design with the same flights is fitted, best first).
     templates : folder of designs to choose from ("" = the shipped ones).
     fixed : parameter values to hold instead of fitting (e.g. ``{"going": 0.3}``),
-        also used for the non-fitted ones (nosing, waist, landing_thickness).
+        also used for the non-fitted ones (nosing, waist, landing_thickness). The nosing is
+        otherwise the measured one (:func:`measured_nosing`, within the template's bounds),
+        else the template's default.
     max_nfev : most residual evaluations of the least-squares solver.
     fallback : when no design has the measured flights, or none agrees with the
         measurement, return the measurement itself as a model
@@ -218,8 +215,6 @@ def _first_agreeing_fit(params: StairParameters, cands: list[StairTemplate], fix
     return model_from_measurement(params, warning=f"{reason}: written as measured")
 
 
-
-
 def _ordered_fits(params, cands, fixed, max_nfev, exact):
     """(template, model, notes) of the candidates in the order they are tried.
 
@@ -235,52 +230,6 @@ def _ordered_fits(params, cands, fixed, max_nfev, exact):
     yield from sorted(fits, key=lambda x: x[1].residuals["cost"])
 
 
-def model_from_measurement(params: StairParameters, *, warning: str = "") -> StairModel:
-    """A :class:`StairModel` made of the measured flights and landings as they are.
-
-    No design constrains it: each flight keeps its own measured riser height,
-    going, width, start and direction, each landing its measured outline and
-    elevation. Used for layouts no template describes (say six short flights
-    round an open well) and for stairs no template agrees with; ``template`` is
-    ``"AS_MEASURED"`` and ``warning`` (why) goes to :attr:`StairModel.warnings`.
-    """
-    flights = tuple(
-        FlightModel(risers=f.risers, treads=f.treads, riser_height=float(f.riser_height.value),
-                    going=float(f.going.value), width=float(f.width.value), start=tuple(map(float, f.start)),
-                    direction=tuple(map(float, _unit(f.direction))), winder=bool(f.winder))
-        for f in params.flights
-    )
-    landings = tuple(
-        LandingModel(elevation=float(l.elevation.value), outline=tuple((float(x), float(y)) for x, y in l.outline),
-                     thickness=float(l.thickness) if l.thickness else 0.2, flight_below=l.flight_below,
-                     flight_above=l.flight_above)
-        # a landing the scan shows no deeper than its riser lines is no slab (a U without its landing)
-        for l in params.landings if len(l.outline) >= 3 and _area(l.outline) >= MIN_LANDING_AREA
-    )
-    bottom, top = float(params.bottom_elevation.value), float(params.top_elevation.value)
-    if not top > bottom:  # storey levels not measured: where the flights start and end
-        bottom = float(params.flights[0].start[2])
-        top = bottom + sum(f.rise for f in params.flights)
-    model = StairModel(
-        template=AS_MEASURED,
-        stair_type=params.stair_type,
-        turn=params.turn,
-        flights=flights,
-        landings=landings,
-        storey_elevations=(bottom, top) if top > bottom else (bottom, bottom + 1e-3),
-        handrail_height=None if params.handrail_height is None else float(params.handrail_height.value),
-        residuals={},
-        measured=params,
-        name=params.name,
-    )
-    return _with_agreement(model, compare_with_measurement(model, params), (warning,) if warning else ())
-
-
-def _area(outline) -> float:
-    o = np.asarray(outline, float).reshape(-1, 2)
-    return 0.5 * abs(float(o[:, 0] @ np.roll(o[:, 1], -1) - o[:, 1] @ np.roll(o[:, 0], -1)))
-
-
 def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
     winders = tuple(bool(f.winder) for f in params.flights)
     if tpl.n_flights != len(params.flights) or tpl.winders != winders:
@@ -289,7 +238,6 @@ def _check_compatible(tpl: StairTemplate, params: StairParameters) -> None:
             f"({len(params.flights)}, winders {list(winders)}). Got {tpl.name} with {tpl.n_flights} "
             f"flights, winders {list(tpl.winders)} instead."
         )
-
 
 
 @dataclass(frozen=True)
@@ -360,6 +308,9 @@ def _design_values(params: StairParameters, tpl: StairTemplate, fixed: Mapping[s
             f"The 'fixed' parameter of fit_template must name parameters of {tpl.name} "
             f"({sorted(values)}). Got {unknown} instead."
         )
+    nosing = measured_nosing(params)
+    if nosing is not None and "nosing" in tpl.parameters:
+        values["nosing"] = _within(nosing, tpl.parameters["nosing"])
     values.update({k: float(v) for k, v in fixed.items()})
     # counts come from the measurement
     k = 0
@@ -372,6 +323,21 @@ def _design_values(params: StairParameters, tpl: StairTemplate, fixed: Mapping[s
             values[f"winder_steps_{k + 1}"] = float(mf[k].risers + 1)
             k += 1
     return values
+
+
+def measured_nosing(params: StairParameters) -> float | None:
+    """The stair's nosing as measured (metres): the straight flights' nosings, each weighted by
+    the risers it rests on; None when no flight's was measured."""
+    seen = [f.nosing for f in params.flights if not f.winder and f.nosing is not None and f.nosing.support > 0]
+    if not seen:
+        return None
+    return float(np.average([m.value for m in seen], weights=[m.support for m in seen]))
+
+
+def _within(value: float, tp) -> float:
+    lo = -np.inf if tp.min is None else tp.min
+    hi = np.inf if tp.max is None else tp.max
+    return float(np.clip(value, lo, hi))
 
 
 def _storey_levels(params: StairParameters) -> _StoreyLevels:

@@ -15,6 +15,7 @@ from ...types import Flight, Measured
 from ..geometry import robust_centre, robust_extent, spread_uncertainty
 from .flights import FlightNodes
 from .lines import edge_quantile, fill_linear, frame, pooled_minor_axis, unit
+from .nosing import measure_nosing
 from .patches import LONG_RATIO, WELL_SEEN, PatchSet
 from .risers import FACING_COS, RiserFaces, Run, find_riser_faces, lower_face, open_risers, settle_risers
 from .scene import Scene
@@ -400,6 +401,7 @@ def measure_flight(scene: Scene, ps: PatchSet, f: FlightNodes, settings: Extract
         end=(float(end_xy[0] + o[0]), float(end_xy[1] + o[1]), float(levels[-1] + o[2])),
         winder=_is_winder(ps, tread_ids, d),
         open_risers=open_risers(ps, tread_ids, lower_found, upper_found, risers, f.start),
+        nosing=measure_nosing(p.faces, p.fronts, lv.tread_patch, ps),
     )
     # the share of a whole tread (width by going) that the best-seen tread covers
     tread_area = width_v * float(np.mean(goings)) if len(goings) else float("nan")
