@@ -58,6 +58,8 @@ KINDS = ("tread", "riser", "landing", "floor", "side")
 WALKING = ("tread", "riser", "landing", "floor")
 #: integer code of each kind in the ``--deviation`` cloud's ``part`` field (0: far)
 KIND_CODES = {k: i + 1 for i, k in enumerate(KINDS)}
+#: the standard deviation of a normal distribution over its median absolute value
+MAD_TO_SIGMA = 1.4826
 
 
 # --------------------------------------------------------------------------- results
@@ -103,7 +105,13 @@ class StairDeviation:
     element : (n,) int32 index into ``elements`` of the face it was measured to, -1 when far
     elements : every element of the model, with its statistics
     rms, largest, count : over the walking surfaces' points (treads, risers, landings, floors)
+        within ``max_distance``: every such point counts
     far : points farther than ``max_distance`` from every face
+    robust_rms : :data:`MAD_TO_SIGMA` x the median absolute distance of the same points: the
+        RMS they would have if they spread normally about the model as most of them do. The
+        mixed pixels of a scan (returns between a tread's edge and the surface behind it,
+        on no surface at all), stray returns and points the classifier took for stair sit in
+        the tails: they raise ``rms`` and barely move this. It is not the RMS of the points.
     """
 
     index: np.ndarray
@@ -115,6 +123,7 @@ class StairDeviation:
     count: int
     far: int
     max_distance: float
+    robust_rms: float = math.nan
 
     def of(self, kind: str) -> tuple[ElementDeviation, ...]:
         return tuple(e for e in self.elements if e.kind == kind)
@@ -123,7 +132,8 @@ class StairDeviation:
         """JSON-ready summary (no per-point arrays)."""
 
         return {
-            "rms": to_dict(self.rms), "largest": to_dict(self.largest), "count": int(self.count),
+            "rms": to_dict(self.rms), "robust_rms": to_dict(self.robust_rms),
+            "largest": to_dict(self.largest), "count": int(self.count),
             "far": int(self.far), "max_distance": float(self.max_distance),
             "elements": [dict(to_dict(e), name=e.name) for e in self.elements],
         }
@@ -131,7 +141,7 @@ class StairDeviation:
     def ifc_properties(self, flights: int, landings: int) -> dict[str, Any]:
         """Property values of the ``Scan2Ifc_Deviation`` sets, per IFC element:
         ``{"stair": {...}, "flights": [{...}] * flights, "landings": [{...}] * landings}``."""
-        stair = {"RMS": self.rms, "Largest": self.largest, "PointCount": int(self.count),
+        stair = {"RMS": self.rms, "RobustRMS": self.robust_rms, "Largest": self.largest, "PointCount": int(self.count),
                  "FarPointCount": int(self.far), "MaxDistance": float(self.max_distance)}
         for e in self.of("floor"):
             key = "FloorBelow" if e.number == 1 else "FloorAbove"
@@ -465,10 +475,11 @@ def model_deviation(
     walking = np.isin(fc, [i for i, key in enumerate(keys) if key[0] in WALKING])
     dw = dist[walking]
     rms = float(np.sqrt(np.mean(dw * dw))) if len(dw) else math.nan
+    robust = MAD_TO_SIGMA * float(np.median(np.abs(dw))) if len(dw) else math.nan
     largest = float(dw[np.argmax(np.abs(dw))]) if len(dw) else math.nan
     return StairDeviation(index=index, distance=dist.astype(np.float32), element=element, elements=tuple(elements),
                           rms=rms, largest=largest, count=int(len(dw)), far=int((~near).sum()),
-                          max_distance=float(max_distance))
+                          max_distance=float(max_distance), robust_rms=robust)
 
 
 def deviation_cloud(cloud, deviations: Sequence[StairDeviation]):

@@ -691,7 +691,8 @@ def summary_lines(result: PipelineResult) -> list[str]:
             lines.append("    model checks (fitted design): " + _status_counts(fc))
         dev = result.deviations[i - 1] if i - 1 < len(result.deviations) else None
         if dev is not None and dev.count:
-            lines.append(f"    deviation from the scan: RMS {1000 * dev.rms:.1f} mm, largest {1000 * dev.largest:+.1f} mm "
+            lines.append(f"    deviation from the scan: RMS {1000 * dev.rms:.1f} mm (robust {1000 * dev.robust_rms:.1f} mm), "
+                         f"largest {1000 * dev.largest:+.1f} mm "
                          f"over {dev.count:,} points ({dev.far:,} beyond {1000 * dev.max_distance:.0f} mm)")
     if result.merge is not None:
         lines += result.merge.summary_lines()

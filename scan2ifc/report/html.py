@@ -210,7 +210,10 @@ def _deviation_section(xyz, stair, dev, origin, max_points: int, seed: int) -> s
         return "".join(out)
     out.append(f'<p class="sub">RMS {_mm(dev.rms)} mm, largest {_mm(dev.largest)} mm over {dev.count:,} points of the '
                f"treads, risers, landings and floors (signed distance to the model, outside +); "
-               f"{dev.far:,} points farther than {1000 * dev.max_distance:.0f} mm from every face left out.</p>")
+               f"{dev.far:,} points farther than {1000 * dev.max_distance:.0f} mm from every face left out. "
+               f"Robust RMS {_mm(dev.robust_rms)} mm: 1.4826 x the median absolute distance of the same points, "
+               f"the RMS they would have if all spread as most do; mixed pixels (returns between an edge and "
+               f"the surface behind it), stray returns and misclassified points raise the RMS, not this.</p>")
     walk_ids = [i for i, e in enumerate(dev.elements) if e.kind != "side"]
     on = np.isin(dev.element, walk_ids)
     if on.any():
