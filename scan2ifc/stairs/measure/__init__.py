@@ -24,6 +24,7 @@ Stages, in the order they run (:func:`.planes.measure_planes` drives them;
                    positions; open risers
     flight.py      FlightNodes -> Flight + FlightFrame: levels with missing treads,
                    run direction refined from the riser faces, width, goings
+    nosing.py      RiserFaces + the treads' front edges -> the flight's nosing (Measured)
     landing.py     two FlightFrames + a patch -> Landing
     handrail.py    railing points + FlightFrames -> handrail height (Measured)
     stair.py       chain -> MeasuredStair (StairParameters + its FlightFrames)
