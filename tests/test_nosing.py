@@ -31,21 +31,21 @@ def test_the_design_takes_the_measured_nosing_and_a_fixed_one_wins():
 
     m = fit_template(_straight(Measured(NOSING, 0.001, 8)))
     assert m.template == "STRAIGHT_RUN_STAIR" and m.flights[0].nosing == pytest.approx(NOSING)
-    assert fit_template(_straight(Measured(NOSING, 0.001, 8)),
-                        fixed={"nosing": 0.025}).flights[0].nosing == pytest.approx(0.025)
+    assert m.residuals["nosing_max"] == pytest.approx(0.0, abs=1e-12) and m.warnings == ()
+    fixed = fit_template(_straight(Measured(NOSING, 0.001, 8)), fixed={"nosing": 0.01})
+    assert fixed.flights[0].nosing == pytest.approx(0.01) and "nosing measured 30.0 mm" in fixed.warnings[0]
     # not measured: the template's default (no nosing)
     assert fit_template(_straight()).flights[0].nosing == 0.0
 
 
-def test_a_nosing_beyond_the_designs_bound_is_a_disagreement_and_the_stair_is_written_as_measured():
-    from scan2ifc.design.fit import compare_with_measurement, fit_template
+def test_a_nosing_beyond_the_designs_bound_is_written_on_the_bound_with_a_warning():
+    from scan2ifc.design.fit import fit_template
 
-    p = _straight(Measured(0.09, 0.001, 8))  # the shipped designs allow 0 to 6 cm
-    rows = [r for r in compare_with_measurement(fit_template(p, verify=False), p).rows if r.quantity == "nosing"]
-    assert len(rows) == 1 and rows[0].fitted == pytest.approx(0.06) and not rows[0].agrees
-    m = fit_template(p)
-    assert m.template == "AS_MEASURED" and "nosing" in m.warnings[0]
-    assert m.flights[0].nosing == pytest.approx(0.06)  # and still within the writer's bound
+    # the shipped designs allow 0 to 6 cm; the nosing is not fitted, so no design is rejected for it
+    m = fit_template(_straight(Measured(0.09, 0.001, 8)))
+    assert m.template == "STRAIGHT_RUN_STAIR" and m.flights[0].nosing == pytest.approx(0.06)
+    assert m.residuals["nosing_max"] == pytest.approx(0.03)
+    assert m.warnings == ("nosing measured 90.0 mm, the design's 60.0 mm written",)
 
 
 def test_flights_nosings_pool_by_their_risers():

@@ -2,7 +2,7 @@
 
 :func:`compare_with_measurement` sets every value a design would write (risers and
 riser height, going, width, direction and start of each flight, level and extents
-of each landing, the storey levels, the nosing where it was measured) next to the measured one; a row agrees when
+of each landing, the storey levels) next to the measured one; a row agrees when
 the difference is within ``coverage`` x the measured uncertainty plus the
 template's tolerance (:data:`~scan2ifc.design.templates.DEFAULT_TOLERANCES`).
 :func:`scan2ifc.design.fit.fit_template` rejects a design with a row that does not.
@@ -30,7 +30,7 @@ COVERAGE = 2.0
 class Disagreement:
     """One fitted value next to the measured one.
 
-    quantity : ``risers``, ``riser_height``, ``going``, ``width``, ``nosing``, ``direction`` (degrees),
+    quantity : ``risers``, ``riser_height``, ``going``, ``width``, ``direction`` (degrees),
         ``flight_start``, ``landing_elevation``, ``landing_depth``, ``landing_width``,
         ``bottom_elevation``, ``top_elevation``, ``flights``, or ``bound`` / ``unmeasured``
         (a fitted parameter on its bound, or one no observation determined).
@@ -153,9 +153,6 @@ def compare_with_measurement(model: StairModel, params: StairParameters | None =
         if fm.treads > 0 and f.treads > 0:
             rows.append(Disagreement("going", w, fm.going, float(f.going.value), k * sig(f.going) + tol["going"]))
         rows.append(Disagreement("width", w, fm.width, float(f.width.value), k * sig(f.width) + tol["width"]))
-        if f.nosing is not None and not fm.winder:
-            rows.append(Disagreement("nosing", w, fm.nosing, float(f.nosing.value),
-                                     k * sig(f.nosing) + tol.get("nosing", DEFAULT_TOLERANCES["nosing"])))
         rows.append(Disagreement("direction", w, _angle_deg(fm.direction, f.direction), 0.0,
                                  tol["direction_deg"], "deg"))
         # the start's own uncertainty: across the flight its centre line (half the width's, the two

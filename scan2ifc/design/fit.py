@@ -334,6 +334,17 @@ def measured_nosing(params: StairParameters) -> float | None:
     return float(np.average([m.value for m in seen], weights=[m.support for m in seen]))
 
 
+def _nosing_warning(params: StairParameters, nosing: float) -> tuple[str, ...]:
+    """A warning where the design's nosing is not the measured one (on the design's bound, or fixed).
+
+    The nosing is taken from the measurement, not fitted: a design is never rejected for it,
+    since every design has the same nosing parameter and bound."""
+    measured = measured_nosing(params)
+    if measured is None or abs(measured - nosing) <= 1e-9:
+        return ()
+    return (f"nosing measured {1000 * measured:.1f} mm, the design's {1000 * nosing:.1f} mm written",)
+
+
 def _within(value: float, tp) -> float:
     lo = -np.inf if tp.min is None else tp.min
     hi = np.inf if tp.max is None else tp.max
@@ -442,6 +453,7 @@ def _fit(params: StairParameters, tpl: StairTemplate, fixed: Mapping[str, float]
     res["nfev"] = float(sol.nfev)
     notes = _bound_and_guess_notes(tpl, free, sol, init, values, model, params)
     return StairModel(
+        warnings=_nosing_warning(params, values["nosing"]),
         template=model.template,
         stair_type=model.stair_type,
         turn=model.turn,

@@ -105,4 +105,6 @@ def _residuals(params, model, obs_pts, widths, h, storey_height, top, z0) -> dic
         "landing_elevation_max": float(max(lev)) if lev else 0.0,
         "landing_extent_max": float(max(ext)) if ext else 0.0,
         "rise_misfit": float(storey_height - sum(f.risers for f in model.flights) * h),
+        "nosing_max": max((abs(fm.nosing - float(f.nosing.value)) for f, fm in zip(mf, model.flights)
+                           if f.nosing is not None and not fm.winder), default=0.0),
     }

@@ -82,9 +82,7 @@ _PART_KINDS = ("flight", "landing", "winder")
 #: by centimetres; landing depth: a landing is seen in part; levels: as the model check
 #: ``flights_meet_landings`` (2 cm); direction: a short flight's measured direction scatters by a
 #: few degrees (no uncertainty is carried for it), while a wrong layout is off by tens of degrees;
-#: flight start: beside the start's own uncertainty (half the width's across, the going's along);
-#: nosing: one design nosing for flights whose measured ones (tread edges blurred by mixed pixels
-#: and rounded arrises) differ by a few millimetres, as for the going.
+#: flight start: beside the start's own uncertainty (half the width's across, the going's along).
 DEFAULT_TOLERANCES: dict[str, float] = {
     "risers": 0.0,
     "riser_height": 0.005,
@@ -95,7 +93,6 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "storey_elevation": 0.02,
     "direction_deg": 5.0,
     "flight_start": 0.05,
-    "nosing": 0.010,
 }
 
 
