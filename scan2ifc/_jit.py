@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 # the first kernel a classification compiles; its cache index tells a warm cache from a cold one
 _PROBE_MODULE = "features/_kernels.py"
-_PROBE_KERNEL = "_kernels.radius_kernel-*.nbi"
+_PROBE_KERNEL = "_kernels._radius_range-*.nbi"
 
 _notified = False
 
@@ -104,3 +104,40 @@ def notice_if_cold(warm_ahead: bool = True) -> None:
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         except OSError:  # no second process: this one compiles everything, as it would anyway
             pass
+
+
+def threads() -> int:
+    """How many threads the compiled kernels may use: numba's setting (``NUMBA_NUM_THREADS``)."""
+    from numba.core import config
+
+    return max(1, int(config.NUMBA_NUM_THREADS))
+
+
+_pool = None
+_pool_key = (0, 0)
+
+
+def parallel_range(kernel, n: int, *args, chunks_per_thread: int = 8) -> None:
+    """Run ``kernel(lo, hi, *args)`` over the items ``[0, n)`` in chunks on a pool of threads.
+
+    The kernels are serial and release the GIL (``nogil=True``); threads take
+    the place of numba's ``parallel=True``, whose loop transformation tripled
+    each kernel's compile time (3 to 4 s more apiece on a first run). Every
+    item is computed by the same code whatever the chunk, so the results are
+    the same bits on any number of threads.
+    """
+    global _pool, _pool_key
+    kernel(0, 0, *args)  # compiled (or loaded) once, here, before threads share it
+    nt = min(threads(), n)
+    if nt <= 1:
+        kernel(0, n, *args)
+        return
+    if _pool is None or _pool_key[0] != os.getpid() or _pool_key[1] < nt:  # a forked worker starts its own
+        from concurrent.futures import ThreadPoolExecutor
+
+        _pool = ThreadPoolExecutor(nt, thread_name_prefix="scan2ifc-kernel")
+        _pool_key = (os.getpid(), nt)
+    edges = [n * i // (nt * chunks_per_thread) for i in range(nt * chunks_per_thread + 1)]
+    jobs = [_pool.submit(kernel, a, b, *args) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    for job in jobs:
+        job.result()

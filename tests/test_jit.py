@@ -79,7 +79,7 @@ def test_warm_ahead_compiles_the_very_signatures_classification_uses():
     from scan2ifc.classify.warm import warm_default_model
 
     warm_default_model()
-    sigs = {k: set(d.signatures) for k, d in (("predict", forest._predict_classes), ("winner", smooth._winner_kernel))}
+    sigs = {k: set(d.signatures) for k, d in (("predict", forest._predict_classes_range), ("winner", smooth._winner_range))}
     assert all(sigs.values())
     import scan2ifc
     from scan2ifc.classify import classify_cloud
@@ -87,5 +87,5 @@ def test_warm_ahead_compiles_the_very_signatures_classification_uses():
     cloud = scan2ifc.read(str(ROOT / "samples" / "straight.laz"))
     classify_cloud(scan2ifc.PointCloud(cloud.xyz[::50].copy(), {}, cloud.offset, "straight"))
     # no new signature was compiled for the real run: the warm-up's were the right ones
-    assert set(forest._predict_classes.signatures) == sigs["predict"]
-    assert set(smooth._winner_kernel.signatures) == sigs["winner"]
+    assert set(forest._predict_classes_range.signatures) == sigs["predict"]
+    assert set(smooth._winner_range.signatures) == sigs["winner"]

@@ -30,6 +30,7 @@ from functools import cached_property
 import numba as nb
 import numpy as np
 
+from .._jit import parallel_range
 from ..errors import ModelError
 
 KINDS = ("mean", "softmax")
@@ -197,6 +198,10 @@ def from_sklearn(est) -> TreeEnsemble:
     raise ModelError(f"cannot convert a {type(est).__name__} to the compact tree format")
 
 
+#: rows per block of the prediction kernels (a block walks tree by tree)
+_BLOCK = 256
+
+
 @nb.njit(cache=True, inline="always")
 def _walk_group(X, rows, g0, m, nodes, nodes_f, root, cur):
     """Walk rows ``rows[g0:g0 + m]`` of ``X`` side by side down one tree; ``cur`` ends at their leaves."""
@@ -214,8 +219,12 @@ def _walk_group(X, rows, g0, m, nodes, nodes_f, root, cur):
                 walking = True
 
 
-@nb.njit(cache=True, parallel=True)
 def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
+    parallel_range(_predict_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out)
+
+
+@nb.njit(cache=True, nogil=True)
+def _predict_range(b_lo, b_hi, X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
     # A walk down a deep tree is a chain of dependent loads, so one walk at a
     # time leaves the core waiting on memory. Walking a group of rows through
     # the same tree side by side keeps several loads in flight (2-3x faster
@@ -223,10 +232,9 @@ def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
     n = X.shape[0]
     c = leaf_values.shape[1]
     nt = len(roots)
-    block = 256
+    block = _BLOCK
     group = 8
-    nblocks = (n + block - 1) // block
-    for b in nb.prange(nblocks):
+    for b in range(b_lo, b_hi):
         i0 = b * block
         i1 = min(n, i0 + block)
         acc = np.zeros((i1 - i0, c))
@@ -265,8 +273,12 @@ def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
                     out[i, j] = a[j] / nt
 
 
-@nb.njit(cache=True, parallel=True)
 def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
+    parallel_range(_predict_classes_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X, nodes, nodes_f, roots, leaf_values, out, votes)
+
+
+@nb.njit(cache=True, nogil=True)
+def _predict_classes_range(b_lo, b_hi, X, nodes, nodes_f, roots, leaf_values, out, votes):
     # As _predict for an averaging ensemble, but a row leaves the walk as soon as
     # its most probable class is settled: each tree adds at most 1 to a class,
     # so when the leader is ahead of the runner-up by more than the trees left,
@@ -275,10 +287,9 @@ def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
     n = X.shape[0]
     c = leaf_values.shape[1]
     nt = len(roots)
-    block = 256
+    block = _BLOCK
     group = 8
-    nblocks = (n + block - 1) // block
-    for b in nb.prange(nblocks):
+    for b in range(b_lo, b_hi):
         i0 = b * block
         i1 = min(n, i0 + block)
         acc = np.zeros((i1 - i0, c))

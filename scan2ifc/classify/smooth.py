@@ -5,6 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .._jit import parallel_range
 from ..features import _kernels as K
 
 
@@ -18,17 +19,22 @@ def _row_ranges(key, ukeys, nx, nxy):
     for dz in (-1, 0, 1):
         for dy in (-1, 0, 1):
             k0 = key + dy * nx + dz * nxy - 1
-            lo_cell[t] = np.searchsorted(ukeys, k0)
-            hi_cell[t] = np.searchsorted(ukeys, k0 + 2, side="right")
+            lo_cell[t] = K.lower_bound(ukeys, 0, len(ukeys), k0)
+            hi_cell[t] = K.upper_bound(ukeys, lo_cell[t], len(ukeys), k0 + 2)
             t += 1
     return lo_cell, hi_cell
 
 
-@nb.njit(cache=True, parallel=True)
 def _mean_kernel(P, V, ukeys, starts, nx, nxy, radius, out):
+    parallel_range(_mean_range, len(ukeys), P, V, ukeys, starts, nx, nxy, radius, out)
+
+
+@nb.njit(cache=True, nogil=True)
+def _mean_range(g_lo, g_hi, P, V, ukeys, starts, nx, nxy, radius, out):
+    """The smoothed probabilities of the points of cells ``g_lo:g_hi``."""
     r2 = radius * radius
     c = V.shape[1]
-    for g in nb.prange(len(ukeys)):
+    for g in range(g_lo, g_hi):
         lo_cell, hi_cell = _row_ranges(ukeys[g], ukeys, nx, nxy)
         acc = np.empty(c)
         for i in range(starts[g], starts[g + 1]):
@@ -55,11 +61,16 @@ def _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc):
         acc[k] /= cnt
 
 
-@nb.njit(cache=True, parallel=True)
 def _winner_kernel(P, V, cell_win, ukeys, starts, nx, nxy, radius, out):
+    parallel_range(_winner_range, len(ukeys), P, V, cell_win, ukeys, starts, nx, nxy, radius, out)
+
+
+@nb.njit(cache=True, nogil=True)
+def _winner_range(g_lo, g_hi, P, V, cell_win, ukeys, starts, nx, nxy, radius, out):
+    """The smoothed winners of the points of cells ``g_lo:g_hi``."""
     r2 = radius * radius
     c = V.shape[1]
-    for g in nb.prange(len(ukeys)):
+    for g in range(g_lo, g_hi):
         lo_cell, hi_cell = _row_ranges(ukeys[g], ukeys, nx, nxy)
         # every point within reach has the same most likely class, so its mean
         # has it too (each term ranks it first): nothing to average

@@ -18,6 +18,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .._jit import parallel_range
+
 #: order of the raw per-scale descriptors the kernels produce
 RAW_NAMES = (
     "linearity",
@@ -225,10 +227,18 @@ def describe(count, s1x, s1y, s1z, sxx, sxy, sxz, syy, syz, szz, below, above, m
             aux[row, c] = vals[j]
 
 
-@nb.njit(cache=True, parallel=True, fastmath=True)
 def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z, flag_tol,
                   out, cols, aux, aux_cols, unit_w=False):
-    """Descriptors of every query over its neighbours within ``radius``.
+    """Descriptors of every query over its neighbours within ``radius`` (:func:`_radius_range`
+    on every query cell, on numba's number of threads)."""
+    parallel_range(_radius_range, len(qgroups) - 1, P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy,
+                   sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols, bool(unit_w))
+
+
+@nb.njit(cache=True, nogil=True, fastmath=True)
+def _radius_range(g_lo, g_hi, P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy, sub, radius, volume, ref_z,
+                  flag_tol, out, cols, aux, aux_cols, unit_w):
+    """Descriptors of the queries of cells ``g_lo:g_hi`` over their neighbours within ``radius``.
 
     Parameters
     ----------
@@ -262,8 +272,7 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
     tol = np.float32(flag_tol)
     one = np.float32(1.0)
     zero = np.float32(0.0)
-    ngroups = len(qgroups) - 1
-    for g in nb.prange(ngroups):
+    for g in range(g_lo, g_hi):
         key = qkeys[g]
         nrows = (2 * sub + 1) * (2 * sub + 1)
         lo_idx = np.empty(nrows, np.int64)
@@ -276,12 +285,12 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
                 if len(rowstart) > 0:
                     rr = k0 // nx  # the row: k0 is not at a row's end (padding)
                     r0 = rowstart[rr]
-                    seg = ukeys[r0:rowstart[rr + 1]]
-                    a = r0 + np.searchsorted(seg, k0)
-                    b = r0 + np.searchsorted(seg, k0 + 2 * sub, side="right")
+                    r1 = rowstart[rr + 1]
                 else:
-                    a = np.searchsorted(ukeys, k0)
-                    b = np.searchsorted(ukeys, k0 + 2 * sub, side="right")
+                    r0 = 0
+                    r1 = len(ukeys)
+                a = lower_bound(ukeys, r0, r1, k0)
+                b = upper_bound(ukeys, a, r1, k0 + 2 * sub)
                 lo_idx[t] = starts[a]
                 hi_idx[t] = starts[b]
                 total += starts[b] - starts[a]
@@ -519,6 +528,33 @@ def run_bounds(sorted_keys):
     return out
 
 
+@nb.njit(cache=True)
+def lower_bound(a, lo, hi, x):
+    """The first index in ``lo:hi`` of sorted ``a`` whose value is not below ``x`` (``hi`` if none):
+    ``lo + np.searchsorted(a[lo:hi], x)``. One kernel for every caller, where numba compiles
+    its ``searchsorted`` anew for every array type and side (half a second each)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@nb.njit(cache=True)
+def upper_bound(a, lo, hi, x):
+    """The first index in ``lo:hi`` of sorted ``a`` whose value is above ``x``:
+    ``lo + np.searchsorted(a[lo:hi], x, side="right")``."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 # Small sorting and selection kernels of our own: numba's np.partition, np.sort and
 # np.argsort are compiled anew for every dtype and cost ~10 s of the first run's
 # compilation (np.partition alone ~6 s, through np.unique); these compile in a
@@ -714,8 +750,10 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap, zsorted=False):
                 hz[k] = z[order[t]]
                 k += 1
         if k - hstart[i] > 1 and not zsorted:
-            run = hz[hstart[i]:k]
-            hz[hstart[i]:k] = run[heap_argsort(run)]
+            run = hz[hstart[i]:k].copy()
+            run_order = heap_argsort(run)
+            for t in range(k - hstart[i]):  # a loop, not a slice assignment (whose shape check compiles for seconds)
+                hz[hstart[i] + t] = run[run_order[t]]
     hstart[nc] = k
     nbr = np.empty(9, np.int64)
     pa = np.empty(9, np.int64)
@@ -726,7 +764,7 @@ def column_gaps(z, order, bounds, ukeys, nx, surface, tol, cap, zsorted=False):
         for dy in (-1, 0, 1):
             for dx in (-1, 0, 1):
                 kk = key + dx + dy * nx
-                j = np.searchsorted(ukeys, kk)
+                j = lower_bound(ukeys, 0, nc, kk)
                 if j < nc and ukeys[j] == kk and hstart[j + 1] > hstart[j]:
                     nbr[c] = j
                     pa[c] = hstart[j]
