@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ._jit import notice_if_cold
 from .atomic import staged, staged_file, write_text
 from .errors import NoStairFound, ParameterError, ReadError
 from .io.units import UNIT_SCALE, convert_units, unit_hint  # noqa: F401  (re-exported: the units section moved to io)
@@ -557,7 +558,9 @@ def _tiles_needed(declared: int, tile_above: int, scan, read_options) -> bool:
 
 
 def _read_level_classify(scan, cfg, pipe, read_options, timings):
-
+    # on a cold kernel cache a second process starts compiling the classifier's last
+    # kernels now, while this one reads and levels the scan
+    notice_if_cold()
     with timed("read", timings):
         if isinstance(scan, PointCloud):
             cloud = scan

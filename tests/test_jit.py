@@ -76,10 +76,15 @@ def test_compiled_kernels_land_in_the_cache_not_the_package(tmp_path):
 def test_warm_ahead_compiles_the_very_signatures_classification_uses():
     """The second process's kernels are the ones the classification then finds in the cache."""
     from scan2ifc.classify import forest, smooth
-    from scan2ifc.classify.warm import warm_default_model
+    from scan2ifc.classify.warm import warm_default_model, warm_late_features
+    from scan2ifc.features import _context as KC
+    from scan2ifc.features import _kernels as K
 
+    warm_late_features()
     warm_default_model()
-    sigs = {k: set(d.signatures) for k, d in (("predict", forest._predict_classes_range), ("winner", smooth._winner_range))}
+    kernels = {"predict": forest._predict_classes_range, "winner": smooth._winner_range, "gaps": K.column_gaps,
+               "runs": KC.column_runs, "boxes": KC.surface_boxes}
+    sigs = {k: set(d.signatures) for k, d in kernels.items()}
     assert all(sigs.values())
     import scan2ifc
     from scan2ifc.classify import classify_cloud
@@ -87,5 +92,4 @@ def test_warm_ahead_compiles_the_very_signatures_classification_uses():
     cloud = scan2ifc.read(str(ROOT / "samples" / "straight.laz"))
     classify_cloud(scan2ifc.PointCloud(cloud.xyz[::50].copy(), {}, cloud.offset, "straight"))
     # no new signature was compiled for the real run: the warm-up's were the right ones
-    assert set(forest._predict_classes_range.signatures) == sigs["predict"]
-    assert set(smooth._winner_range.signatures) == sigs["winner"]
+    assert {k: set(d.signatures) for k, d in kernels.items()} == sigs
