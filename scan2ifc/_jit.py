@@ -117,8 +117,8 @@ _pool = None
 _pool_key = (0, 0)
 
 
-def parallel_range(kernel, n: int, *args, chunks_per_thread: int = 8) -> None:
-    """Run ``kernel(lo, hi, *args)`` over the items ``[0, n)`` in chunks on a pool of threads.
+def parallel_range(kernel, items: int, *, chunks_per_thread: int = 8, **args) -> None:
+    """Run ``kernel(lo, hi, **args)`` over the items ``[0, items)`` in chunks on a pool of threads.
 
     The kernels are serial and release the GIL (``nogil=True``); threads take
     the place of numba's ``parallel=True``, whose loop transformation tripled
@@ -127,10 +127,11 @@ def parallel_range(kernel, n: int, *args, chunks_per_thread: int = 8) -> None:
     the same bits on any number of threads.
     """
     global _pool, _pool_key
-    kernel(0, 0, *args)  # compiled (or loaded) once, here, before threads share it
+    n = items
+    kernel(0, 0, **args)  # compiled (or loaded) once, here, before threads share it
     nt = min(threads(), n)
     if nt <= 1:
-        kernel(0, n, *args)
+        kernel(0, n, **args)
         return
     if _pool is None or _pool_key[0] != os.getpid() or _pool_key[1] < nt:  # a forked worker starts its own
         from concurrent.futures import ThreadPoolExecutor
@@ -138,6 +139,6 @@ def parallel_range(kernel, n: int, *args, chunks_per_thread: int = 8) -> None:
         _pool = ThreadPoolExecutor(nt, thread_name_prefix="scan2ifc-kernel")
         _pool_key = (os.getpid(), nt)
     edges = [n * i // (nt * chunks_per_thread) for i in range(nt * chunks_per_thread + 1)]
-    jobs = [_pool.submit(kernel, a, b, *args) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    jobs = [_pool.submit(kernel, a, b, **args) for a, b in zip(edges[:-1], edges[1:]) if b > a]
     for job in jobs:
         job.result()

@@ -220,7 +220,8 @@ def _walk_group(X, rows, g0, m, nodes, nodes_f, root, cur):
 
 
 def _predict(X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out):
-    parallel_range(_predict_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X, nodes, nodes_f, roots, leaf_values, baseline, softmax, out)
+    parallel_range(_predict_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X=X, nodes=nodes, nodes_f=nodes_f, roots=roots,
+                   leaf_values=leaf_values, baseline=baseline, softmax=softmax, out=out)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -274,7 +275,8 @@ def _predict_range(b_lo, b_hi, X, nodes, nodes_f, roots, leaf_values, baseline, 
 
 
 def _predict_classes(X, nodes, nodes_f, roots, leaf_values, out, votes):
-    parallel_range(_predict_classes_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X, nodes, nodes_f, roots, leaf_values, out, votes)
+    parallel_range(_predict_classes_range, (X.shape[0] + _BLOCK - 1) // _BLOCK, X=X, nodes=nodes, nodes_f=nodes_f,
+                   roots=roots, leaf_values=leaf_values, out=out, votes=votes)
 
 
 @nb.njit(cache=True, nogil=True)

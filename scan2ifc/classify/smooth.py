@@ -26,7 +26,7 @@ def _row_ranges(key, ukeys, nx, nxy):
 
 
 def _mean_kernel(P, V, ukeys, starts, nx, nxy, radius, out):
-    parallel_range(_mean_range, len(ukeys), P, V, ukeys, starts, nx, nxy, radius, out)
+    parallel_range(_mean_range, len(ukeys), P=P, V=V, ukeys=ukeys, starts=starts, nx=nx, nxy=nxy, radius=radius, out=out)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -62,7 +62,8 @@ def _mean_at(P, V, starts, lo_cell, hi_cell, i, r2, acc):
 
 
 def _winner_kernel(P, V, cell_win, ukeys, starts, nx, nxy, radius, out):
-    parallel_range(_winner_range, len(ukeys), P, V, cell_win, ukeys, starts, nx, nxy, radius, out)
+    parallel_range(_winner_range, len(ukeys), P=P, V=V, cell_win=cell_win, ukeys=ukeys, starts=starts, nx=nx, nxy=nxy,
+                   radius=radius, out=out)
 
 
 @nb.njit(cache=True, nogil=True)

@@ -231,8 +231,9 @@ def radius_kernel(P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, n
                   out, cols, aux, aux_cols, unit_w=False):
     """Descriptors of every query over its neighbours within ``radius`` (:func:`_radius_range`
     on every query cell, on numba's number of threads)."""
-    parallel_range(_radius_range, len(qgroups) - 1, P, W, ukeys, starts, rowstart, Q, qrows, qgroups, qkeys, nx, nxy,
-                   sub, radius, volume, ref_z, flag_tol, out, cols, aux, aux_cols, bool(unit_w))
+    parallel_range(_radius_range, len(qgroups) - 1, P=P, W=W, ukeys=ukeys, starts=starts, rowstart=rowstart, Q=Q,
+                   qrows=qrows, qgroups=qgroups, qkeys=qkeys, nx=nx, nxy=nxy, sub=sub, radius=radius, volume=volume,
+                   ref_z=ref_z, flag_tol=flag_tol, out=out, cols=cols, aux=aux, aux_cols=aux_cols, unit_w=bool(unit_w))
 
 
 @nb.njit(cache=True, nogil=True, fastmath=True)
