@@ -8,6 +8,15 @@ apart and together) and writes the model plus its metrics JSON.
 
     python scripts/train_default_model.py                  # the shipped model
     python scripts/train_default_model.py --scenes 12 --test-scenes 4 -o quick_model.npz   # a quick one
+    python scripts/train_default_model.py --all-sources -o all_model.npz   # every source (issue 23)
+
+``--all-sources`` trains on more than our clean scenes: rough surveys (people,
+stray returns, mixed pixels), depth frames at a flight's foot, the scene builder's
+wider variety of columns, furniture, wall features and railings (``props``), and
+virtual scans of the public IFC buildings of ../shared/data (benchmarks/ifc_buildings.py,
+labels from their IFC classes); points of no surface (code 0) are learned as a
+class of their own, so the model can leave them unclassified instead of calling
+them stair. The held-out scenes stay the same clean ones as the shipped model's.
 
 Only coordinates are used (the simulator colours points by class, so rgb and
 intensity would be a give-away; the features never read them).
@@ -77,8 +86,40 @@ def scene_spec(seed: int, i: int) -> dict:
     return spec
 
 
-def make_scene(seed: int, i: int, feature_config: dict | None):
+def all_sources_spec(seed: int, i: int) -> dict:
+    """``scene_spec`` widened for ``--all-sources``: a fifth of the TLS scenes become rough
+    surveys, half the RGB-D frames look up a flight from its foot, and every scene has the
+    scene builder's wider ``props``; drawn from a random stream of its own."""
     spec = scene_spec(seed, i)
+    rng = np.random.default_rng([seed, 0x5CA2, 23])
+    spec["props"] = True
+    if spec["mode"] == "tls" and spec["stair_type"] != "none" and rng.random() < 0.35:
+        spec["mode"] = "rough"
+    elif spec["mode"] == "rgbd" and spec["stair_type"] != "none" and rng.random() < 0.5:
+        spec["camera"] = "foot"
+    return spec
+
+
+def ifc_scenes(feature_config: dict | None, n_points: int = 400_000) -> list:
+    """Virtual scans of every public IFC building benchmarks/ifc_buildings.py knows (absent
+    files skipped): one TLS survey and one rough survey each, labelled from the IFC classes."""
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import ifc_buildings as ib
+
+    out = []
+    for rel in ib.MODELS:
+        path = ib.SHARED / rel
+        if not path.is_file():
+            continue
+        b = ib.tessellate(path)
+        for mode in ("tls", "rough"):
+            cloud, _ = ib.scan_building(b, seed=1, n_points=n_points, mode=mode)
+            out.append(prepare_scene(cloud, name=f"ifc-{mode}-{Path(rel).stem}", feature_config=feature_config))
+    return out
+
+
+def make_scene(seed: int, i: int, feature_config: dict | None, all_sources: bool = False):
+    spec = all_sources_spec(seed, i) if all_sources else scene_spec(seed, i)
     scan = simulate(**spec)
     name = f"{spec['stair_type']}-{spec['mode']}-seed{seed}"
     return prepare_scene(scan.cloud, name=name, feature_config=feature_config)
@@ -106,6 +147,9 @@ def main(argv=None) -> int:
     ap.add_argument("--orient", default=None, help="normal orientation reference (default: the features' default)")
     ap.add_argument("--coarse-radius", type=float, default=None,
                     help="describe scales of at least this radius at their own voxel centroids (faster)")
+    ap.add_argument("--all-sources", action="store_true",
+                    help="train on every source: rough surveys, foot depth frames, wider props, the public IFC "
+                         "buildings; code 0 (no surface) learned as a class")
     ap.add_argument("-o", "--output", type=Path, default=default_model_path())
     args = ap.parse_args(argv)
 
@@ -119,7 +163,9 @@ def main(argv=None) -> int:
         fc["voxel_size"] = args.voxel_size
     if args.coarse_radius:
         fc["coarse_radius"] = args.coarse_radius
-    train = [make_scene(TRAIN_SEED0 + i, i, fc) for i in range(args.scenes)]
+    train = [make_scene(TRAIN_SEED0 + i, i, fc, args.all_sources) for i in range(args.scenes)]
+    if args.all_sources:
+        train += ifc_scenes(fc)
     test = [make_scene(TEST_SEED0 + i, i, fc) for i in range(args.test_scenes)]
     t1 = time.perf_counter()
     print(f"simulated and featurised {len(train)} + {len(test)} scenes in {t1 - t0:.0f} s", flush=True)
@@ -127,7 +173,8 @@ def main(argv=None) -> int:
                       max_depth=args.max_depth, min_samples_leaf=args.min_samples_leaf,
                       class_balance=args.class_balance, point_weight=args.point_weight,
                       smooth_radius=args.smooth_radius or None,
-                      max_train_rows=args.max_train_rows, random_state=0, n_jobs=args.jobs)
+                      max_train_rows=args.max_train_rows, random_state=0, n_jobs=args.jobs,
+                      unclassified=args.all_sources)
     m = res.metrics
     print(f"trained on {res.n_train_rows} representatives in {time.perf_counter() - t1:.0f} s "
           f"({res.model.ensemble_.n_nodes} nodes)")

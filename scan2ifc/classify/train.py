@@ -153,7 +153,7 @@ def train_model(
     max_depth: int | None = 20, min_samples_leaf: int = 3, class_weight: str | None = None, class_balance: float = 0.0,
     point_weight: float = 0.0, max_train_rows: int | None = 600_000, smooth_radius: float | None = None,
     feature_config: dict | None = None, random_state: int = 0, n_jobs: int | None = None, scenes: list | None = None,
-    read_options: dict | None = None,
+    read_options: dict | None = None, unclassified: bool = False,
 ) -> TrainResult:
     """Train a classifier on labelled clouds and score it on held-out data.
 
@@ -186,11 +186,9 @@ def train_model(
     max_train_rows : int or None
         Random subsample of the training representatives (bounds time and model size).
     smooth_radius : float or None, metres
-        Score the held-out data with the class probabilities averaged over
-        this radius (:func:`~scan2ifc.classify.smooth.smooth_probabilities`)
-        and store it in the model, so that
-        :func:`~scan2ifc.classify.classify_cloud` smooths the same way. None:
-        no smoothing.
+        Score the held-out data with the class probabilities averaged over this radius
+        (:func:`~scan2ifc.classify.smooth.smooth_probabilities`) and store it in the model,
+        so that :func:`~scan2ifc.classify.classify_cloud` smooths the same way. None: no smoothing.
     feature_config : dict or None
         Keyword arguments of :func:`~scan2ifc.features.compute_features`.
     random_state : int
@@ -199,6 +197,9 @@ def train_model(
         Already prepared scenes (skips reading and features; ``sources`` is then ignored).
     read_options : dict or None
         Keyword arguments of :func:`scan2ifc.io.read` for the files.
+    unclassified : bool
+        Learn code 0 (all points of a representative 0: stray returns, people) as a class, where 0
+        means "no surface", not "not labelled" (see :func:`no_surface_report`).
 
     Returns
     -------
@@ -210,18 +211,19 @@ def train_model(
     if isinstance(label_map, str):
         label_map = parse_label_map(label_map)
     rng = np.random.default_rng(random_state)
-    prepare = {"label_field": label_field, "label_map": label_map, "feature_config": feature_config,
-               "read_options": read_options}
+    prepare = dict(label_field=label_field, label_map=label_map, feature_config=feature_config, read_options=read_options)
     scenes, test_scenes = _labelled_scenes(sources, scenes, test_sources, prepare)
-    held = _hold_out(scenes, test_scenes, split=split, test_size=test_size, explicit=test_sources is not None, rng=rng)
+    held = _hold_out(scenes, test_scenes, split=split, test_size=test_size, explicit=test_sources is not None,
+                     rng=rng, unclassified=unclassified)
     forest = {"n_estimators": n_estimators, "max_depth": max_depth, "min_samples_leaf": min_samples_leaf,
               "class_weight": class_weight, "random_state": random_state, "n_jobs": n_jobs}
     model, n_rows = _fit_classifier(held, _subsampled_rows(held.train_rows, max_train_rows, rng), estimator, forest,
                                     label_map=label_map, split=split, class_balance=class_balance,
                                     point_weight=point_weight, smooth_radius=smooth_radius)
+    if unclassified:  # (only then: a model trained as before keeps its header byte for byte)
+        model.metadata_["unclassified"] = True
     metrics = _held_out_metrics(model, held.test_parts, smooth_radius)
-    metrics["split"] = split
-    metrics["test_scenes"] = [s.name for s in held.test_scenes]
+    metrics.update(split=split, test_scenes=[s.name for s in held.test_scenes])
     model.metadata_["held_out"] = {k: metrics[k] for k in ("accuracy", "stair_instance", "mean_iou") if k in metrics}
     return TrainResult(model, metrics, tuple(s.name for s in held.scenes), tuple(s.name for s in held.test_scenes), split,
                        n_rows, time.perf_counter() - t0)
@@ -268,8 +270,10 @@ class _HeldOut:
     test_parts: list
 
 
-def _hold_out(scenes, test_scenes, *, split: str, test_size: float, explicit: bool, rng) -> _HeldOut:
-    """Hold out whole scenes, or a random share of every scene's representatives (``explicit``: the given test scenes)."""
+def _hold_out(scenes, test_scenes, *, split: str, test_size: float, explicit: bool, rng,
+              unclassified: bool = False) -> _HeldOut:
+    """Hold out whole scenes, or a random share of every scene's representatives (``explicit``: the given test scenes;
+    ``unclassified``: representatives of code 0 are rows too)."""
     train_rows, test_parts = [], []
     if split == "scene" and not explicit:
         if len(scenes) < 2:
@@ -279,7 +283,7 @@ def _hold_out(scenes, test_scenes, *, split: str, test_size: float, explicit: bo
         test_scenes = [s for i, s in enumerate(scenes) if i in held]
         scenes = [s for i, s in enumerate(scenes) if i not in held]
     for s in scenes:
-        valid = np.flatnonzero(s.rep_labels > 0)
+        valid = np.arange(len(s.rep_labels)) if unclassified else np.flatnonzero(s.rep_labels > 0)
         if split == "points" and not explicit:
             perm = rng.permutation(valid)
             nt = int(round(test_size * len(valid)))
@@ -347,6 +351,23 @@ def _held_out_metrics(model: PointClassifier, test_parts, smooth_radius: float |
         yt.append(t[ok])
         yp.append(p[ok])
     return evaluate(np.concatenate(yt), np.concatenate(yp), model.classes_) if yt else {}
+
+
+def scene_predictions(model: PointClassifier, scene: LabelledScene, smooth_radius: float | None = None):
+    """(truth, prediction) of every original point of a prepared scene, (n,) uint8 each, with the
+    class probabilities averaged over ``smooth_radius`` as :func:`~scan2ifc.classify.classify_cloud` does."""
+    return _held_out_labels(model, scene, None, smooth_radius)
+
+
+def no_surface_report(truth: np.ndarray, pred: np.ndarray) -> dict:
+    """What the points of truth 0 (no surface: stray returns, mixed pixels, people) were called:
+    their number, and how many were called stair or railing, or 0."""
+    from ..constants import STAIR_LABELS
+
+    z = np.asarray(truth) == 0
+    p = np.asarray(pred)[z]
+    return {"n_points": int(z.sum()), "stair_or_railing": int(np.isin(p, [int(c) for c in STAIR_LABELS]).sum()),
+            "unclassified": int((p == 0).sum())}
 
 
 def _held_out_labels(model: PointClassifier, s: LabelledScene, rows, smooth_radius: float | None):

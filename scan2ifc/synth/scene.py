@@ -373,9 +373,10 @@ def _columns(mb, rng, room, z, height, taken, count, color):
 
 
 def _guard_rails(mb: MeshBuilder, rng, holes, arrival, room, z: float, instance: int, height: float,
-                 balusters: bool) -> None:
+                 balusters: bool, style: str | None = None) -> None:
     """Guard railings along the edges of the stair opening that the upper floor
-    can be walked up to (not along walls, not where the last flight arrives)."""
+    can be walked up to (not along walls, not where the last flight arrives);
+    ``style`` one of :data:`scan2ifc.synth.props.GUARD_STYLES` (None: balusters or bars, as ``balusters``)."""
     x0, y0, x1, y1 = room
     margin = 0.3
 
@@ -419,6 +420,12 @@ def _guard_rails(mb: MeshBuilder, rng, holes, arrival, room, z: float, instance:
                 p0 = a + (b - a) * (t0 - step / 2) / length + nrm * 0.04
                 p1 = a + (b - a) * (t1 + step / 2) / length + nrm * 0.04
                 P0, P1 = np.array([*p0, z]), np.array([*p1, z])
+                if style not in (None, "balusters"):
+                    from .props import guard_railing
+
+                    guard_railing(mb, P0, P1, height, style, instance, col)
+                    continue
+                balusters = balusters or style == "balusters"
                 up = np.array([0.0, 0.0, height])
                 mb.beam(P0 + up, P1 + up, 0.05, lab, instance, col)
                 n_posts = max(1, int(np.ceil((t1 - t0) / 1.2)))
@@ -547,7 +554,7 @@ def _plain_room(rng, room_size) -> _WellPlan:
 
 
 def _well_slabs(mb: MeshBuilder, rng, design, plan: _WellPlan, outer, *, instance: int, storey: float,
-                upper: float, slab: float, mid_t: float, colors: dict) -> None:
+                upper: float, slab: float, mid_t: float, colors: dict, guard_style: str | None = None) -> None:
     """The bottom floor, the slab between the storeys (with the stair opening and its
     guard rails) and the top ceiling."""
     fc = colors["floor"]
@@ -564,7 +571,8 @@ def _well_slabs(mb: MeshBuilder, rng, design, plan: _WellPlan, outer, *, instanc
         mb.box((arrival[0], arrival[1], zt - mid_t), (arrival[2], arrival[3], zt), Label.FLOOR, 0, fc,
                face_labels=faces, face_instances={key: instance})
     if design is not None:
-        _guard_rails(mb, rng, plan.hole, arrival, plan.room, zt, instance, design.handrail_height, design.balusters)
+        _guard_rails(mb, rng, plan.hole, arrival, plan.room, zt, instance, design.handrail_height, design.balusters,
+                     guard_style)
     top = storey + upper
     mb.box((outer[0], outer[1], top), (outer[2], outer[3], top + slab), Label.CEILING, 0, colors["ceiling"])
 
@@ -698,10 +706,11 @@ def _room_stations(mb: MeshBuilder, rng, room, doors_y, *, storey: float, upper:
 
 def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: float, upper: float,
                slab: float, wall: float, colors: dict, room_size=None, windows: float = 0.5,
-               clutter: float = 0.3, wall_gaps: dict | None = None) -> _Stairwell:
+               clutter: float = 0.3, wall_gaps: dict | None = None, props=None) -> _Stairwell:
     """One stairwell (or, with ``design=None``, a plain room) in its stair frame;
     ``windows`` is the probability of a window per storey; ``wall_gaps`` the plan gap
-    between the staircase and each wall ('-y', '+x', '+y'; default 1-6 cm)."""
+    between the staircase and each wall ('-y', '+x', '+y'; default 1-6 cm); ``props`` the
+    random stream of :mod:`scan2ifc.synth.props` (None: none of them)."""
     p_window = float(windows)
     mb = MeshBuilder()
     eye = 1.5
@@ -712,8 +721,13 @@ def _stairwell(rng, design: sc.StairDesign | None, *, instance: int, storey: flo
     x0, y0, x1, y1 = plan.room
     outer = (x0 - wall, y0 - wall, x1 + wall, y1 + wall)
     mid_t = design.landing_thickness if design is not None else slab
+    guard_style = None
+    if props is not None:
+        from .props import GUARD_STYLES
+
+        guard_style = str(props.choice(GUARD_STYLES))
     _well_slabs(mb, rng, design, plan, outer, instance=instance, storey=storey, upper=upper, slab=slab,
-                mid_t=mid_t, colors=colors)
+                mid_t=mid_t, colors=colors, guard_style=guard_style)
     doors_y = _well_storeys(mb, rng, plan, outer, has_stair=design is not None, storey=storey, upper=upper,
                             mid_t=mid_t, p_window=p_window, color=colors["wall"])
     if design is not None:
@@ -786,11 +800,13 @@ def _design_record(design: sc.StairDesign, gaps: dict | None) -> dict:
 
 
 def _stairwells(rng, kinds, shell: _Shell, *, turn, seed: int, variety: bool, p_window: float, p_clutter: float,
-                stair_kw: dict):
+                stair_kw: dict, props: bool = False):
     """Every stairwell of the building; returns (wells, design records, storey height)."""
     storey_height = shell.storey_height
     common = dict(upper=shell.upper, slab=shell.slab, wall=shell.wall, colors=shell.colors, windows=p_window,
                   clutter=p_clutter)
+    if props:
+        from .props import props_rng
     designs = []
     wells = []
     for i, k in enumerate(kinds):
@@ -805,7 +821,8 @@ def _stairwells(rng, kinds, shell: _Shell, *, turn, seed: int, variety: bool, p_
             design, gaps = _varied_design(design, k, kw, seed, i)
         designs.append(_design_record(design, gaps))
         storey_height = design.storey_height
-        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, wall_gaps=gaps, **common))
+        wells.append(_stairwell(rng, design, instance=i + 1, storey=storey_height, wall_gaps=gaps,
+                                props=props_rng(seed, i + 1) if props else None, **common))
     return wells, designs, float(storey_height)
 
 
@@ -880,9 +897,10 @@ def _corridor_shell(mb: MeshBuilder, corr: _Corridor, wells, shell: _Shell, stor
 
 
 def _corridor_contents(mb: MeshBuilder, rng, corr: _Corridor, cw: float, wells, storey: float, heights, *,
-                       furniture, columns) -> list:
+                       furniture, columns, props=None) -> list:
     """The corridor's stations (one per storey), columns, lights and furniture, clear of
-    the doors; returns the stations."""
+    the doors (and, with ``props`` (seed, wall colour), the props of :mod:`scan2ifc.synth.props`);
+    returns the stations."""
     cx0, cx1, ylo, yhi, corridor = corr.x0, corr.x1, corr.ylo, corr.yhi, corr.inner
     ccx = (cx0 + cx1) / 2
     cst = [np.array([ccx + rng.uniform(-0.3, 0.3) * cw / 2, rng.uniform(ylo + 1.0, yhi - 1.0), 1.5])]
@@ -900,11 +918,20 @@ def _corridor_contents(mb: MeshBuilder, rng, corr: _Corridor, cw: float, wells, 
     _columns(mb, rng, corridor, 0.0, heights, col_taken, n_cols, col_color)
     for zb, ht in heights:
         _lamps(mb, rng, corridor, zb + ht, int(rng.integers(1, 4)))
+    placed = []  # every storey's furniture, stations and keep-outs (for the props, which span both)
     for st, (zb, ht) in zip(cst, heights):
         taken = list(col_taken) + [(st[0] - 0.6, st[1] - 0.6, st[0] + 0.6, st[1] + 0.6)]
         # leave a walkway: furniture only in a band along one long wall of a narrow corridor
         room = corridor if cw > 3.2 else (cx0, corridor[1], cx0 + 0.9, corridor[3])
         _furnish(mb, rng, room, zb, ht, taken, n_furn)
+        placed += taken
+    if props is not None:
+        from .props import corridor_props, props_rng
+
+        # the walkway down the corridor's middle stays clear (the mobile scanner walks it)
+        placed.append((ccx - 0.45, corridor[1], ccx + 0.45, corridor[3]))
+        corridor_props(mb, props_rng(props[0], 0), corridor, heights, placed, wall_color=props[1],
+                       column_color=col_color)
     return cst
 
 
@@ -985,7 +1012,8 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
                 upper_storey_height: float | None = None, furniture: int | None = None,
                 columns: int | None = None, windows: bool | None = None, clutter: float | None = None,
                 slab_thickness: float | None = None,
-                wall_thickness: float | None = None, variety: bool = False, **stair_kw) -> Scene:
+                wall_thickness: float | None = None, variety: bool = False, props: bool = False,
+                **stair_kw) -> Scene:
     """Build a random two-storey scene with zero, one or two staircases.
 
     Parameters
@@ -1013,6 +1041,11 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
         (closed risers), steel stringers with open treads, stone or wood (a fixed
         ``open_risers`` is kept), and on 30 % of turned stairs an open outer side of the
         first flight with a railing
+    props : wider variety of everything else (from random streams of their own, so that
+        ``props=False`` scenes stay what they were; :mod:`scan2ifc.synth.props`): columns
+        round, square and rectangular 0.2-0.8 m, free, in rows and against walls; more
+        kinds of furniture; radiators, pipes, frames and skirting on the corridor walls
+        (Wall) and wall-mounted handrails; guard railings of every style around the opening
     **stair_kw : fixed design values for :func:`scan2ifc.synth.staircase.sample_design`
         (riser_height, going, width, riser_counts, nosing, open_risers,
         step_irregularity, handrail_height, well, landing_depth)
@@ -1035,14 +1068,15 @@ def build_scene(stair_type: str = "half_turn", turn: str | None = None, seed: in
     p_window = 0.5 if windows is None else float(bool(windows))
     p_clutter = 0.3 if clutter is None else float(clutter)
     wells, designs, storey = _stairwells(rng, kinds, shell, turn=turn, seed=seed, variety=variety,
-                                         p_window=p_window, p_clutter=p_clutter, stair_kw=stair_kw)
+                                         p_window=p_window, p_clutter=p_clutter, stair_kw=stair_kw, props=props)
     corr, cw = _lay_out_corridor(rng, wells, shell.wall)
     mb = MeshBuilder()
     for w_, pl in zip(wells, corr.placements):
         _place_mesh(mb, w_.mesh, pl)
     heights = ((0.0, storey - shell.slab), (storey, shell.upper))
     _corridor_shell(mb, corr, wells, shell, storey, heights)
-    cst = _corridor_contents(mb, rng, corr, cw, wells, storey, heights, furniture=furniture, columns=columns)
+    cst = _corridor_contents(mb, rng, corr, cw, wells, storey, heights, furniture=furniture, columns=columns,
+                             props=(seed, shell.colors["wall"]) if props else None)
 
     return _placed_scene(rng, mb, corr, cw, wells, cst, shell, storey, rotation=rotation, offset=offset,
                          info=dict(stair_type=stair_type, stair_types=kinds), designs=designs)
