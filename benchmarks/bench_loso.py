@@ -14,7 +14,9 @@ Sources (each a few scenes, subsampled so the whole run stays small):
 * ``mobile``: mobile-scanner walks through it;
 * ``rgbd``: single depth frames (half the scene's own camera, half at a flight's foot looking up it);
 * ``ifc``: virtual TLS scans of the public IFC buildings of ../shared/data, labelled from their
-  IFC classes (:mod:`ifc_buildings`; ``SCAN2IFC_IFC_CACHE`` speeds the tessellation up).
+  IFC classes (:mod:`ifc_buildings`; ``SCAN2IFC_IFC_CACHE`` speeds the tessellation up), horizontal
+  faces of slabs, roofs and coverings Floor or Ceiling by whether the scanner looked down or up at
+  them (ifc_buildings labels a slab Floor on both sides; ``--ifc-slab-labels`` keeps that).
 
 For each source a forest is trained on all the others and scored on it, per original point,
 with the shipped model's features and smoothing: per-class precision / recall / F1, the
@@ -38,6 +40,8 @@ ap.add_argument("--points", type=int, default=150_000, help="points per simulate
 ap.add_argument("--ifc-points", type=int, default=250_000, help="points per IFC building scan")
 ap.add_argument("--ifc-models", type=int, default=0, help="only the first this many IFC models (0: all)")
 ap.add_argument("--sources", default="synth,rough,mobile,rgbd,ifc")
+ap.add_argument("--ifc-slab-labels", action="store_true",
+                help="keep ifc_buildings' labels (a slab Floor on both sides) instead of Floor / Ceiling by view")
 ap.add_argument("--trees", type=int, default=12)
 ap.add_argument("--max-depth", type=int, default=20)
 ap.add_argument("--rows", type=int, default=500_000, help="training representatives per fold (random subsample)")
@@ -112,9 +116,23 @@ def ifc_source() -> list:
         if not path.is_file():
             continue
         b = ib.tessellate(path)
-        cloud, _st = ib.scan_building(b, seed=0, n_points=args.ifc_points)
+        cloud, st = ib.scan_building(b, seed=0, n_points=args.ifc_points)
+        if not args.ifc_slab_labels:
+            cloud = ifc_view_labels(cloud, st, b)
         out.append(prepare_scene(cloud, feature_config=FEATURES, name=f"ifc-{Path(rel).stem[:24]}"))
     return out
+
+
+def ifc_view_labels(cloud, stations, b):
+    """The IFC scan with horizontal slab, roof and covering faces labelled Floor or Ceiling by how
+    the scanner saw them (ifc_buildings labels a slab Floor on both sides)."""
+    from scan2ifc.synth.truth import floor_or_ceiling_by_view
+    from scan2ifc.types import PointCloud
+
+    a = cloud.attributes
+    lab = floor_or_ceiling_by_view(a["label"], cloud.xyz, stations, a["scan_index"], a["triangle"], b.vertices,
+                                   b.triangles)
+    return PointCloud(cloud.xyz, {**a, "label": lab}, cloud.offset, cloud.source)
 
 
 def score(model, scenes: list) -> tuple[dict, dict]:

@@ -14,7 +14,8 @@ apart and together) and writes the model plus its metrics JSON.
 stray returns, mixed pixels), depth frames at a flight's foot, the scene builder's
 wider variety of columns, furniture, wall features and railings (``props``), and
 virtual scans of the public IFC buildings of ../shared/data (benchmarks/ifc_buildings.py,
-labels from their IFC classes); points of no surface (code 0) are learned as a
+labels from their IFC classes, horizontal slab faces Floor or Ceiling by how the scanner saw
+them); points of no surface (code 0) are learned as a
 class of their own, so the model can leave them unclassified instead of calling
 them stair. The held-out scenes stay the same clean ones as the shipped model's.
 
@@ -106,6 +107,9 @@ def ifc_scenes(feature_config: dict | None, n_points: int = 400_000) -> list:
     sys.path.insert(0, str(REPO / "benchmarks"))
     import ifc_buildings as ib
 
+    from scan2ifc.synth.truth import floor_or_ceiling_by_view
+    from scan2ifc.types import PointCloud
+
     out = []
     for rel in ib.MODELS:
         path = ib.SHARED / rel
@@ -113,7 +117,12 @@ def ifc_scenes(feature_config: dict | None, n_points: int = 400_000) -> list:
             continue
         b = ib.tessellate(path)
         for mode in ("tls", "rough"):
-            cloud, _ = ib.scan_building(b, seed=1, n_points=n_points, mode=mode)
+            cloud, st = ib.scan_building(b, seed=1, n_points=n_points, mode=mode)
+            a = cloud.attributes
+            # a slab is labelled Floor on both sides there: its underside is the ceiling the scanner saw
+            lab = floor_or_ceiling_by_view(a["label"], cloud.xyz, st, a["scan_index"], a["triangle"], b.vertices,
+                                           b.triangles)
+            cloud = PointCloud(cloud.xyz, {**a, "label": lab}, cloud.offset, cloud.source)
             out.append(prepare_scene(cloud, name=f"ifc-{mode}-{Path(rel).stem}", feature_config=feature_config))
     return out
 

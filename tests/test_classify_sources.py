@@ -73,3 +73,23 @@ def test_guard_railing_styles_stand_on_their_run_at_their_height():
         assert len(t) and np.all(lab == Label.RAILING) and np.all(ins == 4)
         assert v[:, 2].min() >= 3.0 - 1e-9 and v[:, 2].max() <= 4.0 + 0.03
         assert np.abs(v[:, 1]).max() < 0.05 and -0.03 <= v[:, 0].min() and v[:, 0].max() <= 2.03
+
+
+def test_slab_faces_are_floor_seen_from_above_and_ceiling_seen_from_below():
+    from scan2ifc.synth import scan_mesh
+    from scan2ifc.synth.truth import floor_or_ceiling_by_view
+
+    mb = MeshBuilder()
+    mb.box((-3.0, -3.0, -0.1), (3.0, 3.0, 0.1), Label.FLOOR)  # one slab, Floor on every face (as an IFC slab)
+    mb.box((-3.0, 3.0, -2.0), (3.0, 3.2, 2.0), Label.WALL)
+    v, t, lab, ins, _ = mb.arrays()
+    st = np.array([[0.0, 0.0, 1.5], [0.5, 0.5, -1.5]])
+    cloud = scan_mesh(v, t, lab, ins, st, mode="tls", n_points=20000, noise=0.001, seed=3)
+    a = cloud.attributes
+    out = floor_or_ceiling_by_view(a["label"], cloud.xyz, st, a["scan_index"], a["triangle"], v, t)
+    z = cloud.xyz[:, 2]
+    slab = (a["triangle"] >= 0) & (a["label"] == Label.FLOOR)
+    top, bottom = slab & (np.abs(z - 0.1) < 0.01), slab & (np.abs(z + 0.1) < 0.01)
+    assert top.sum() > 1000 and bottom.sum() > 1000
+    assert np.all(out[top] == Label.FLOOR) and np.all(out[bottom] == Label.CEILING)
+    assert np.array_equal(out[a["label"] == Label.WALL], a["label"][a["label"] == Label.WALL])

@@ -75,3 +75,35 @@ def read_truth(path: str | os.PathLike) -> dict:
 def stairs_from_truth(truth: Mapping[str, Any]) -> tuple[StairParameters, ...]:
     """The staircases of a truth dictionary as :class:`StairParameters`."""
     return tuple(s if isinstance(s, StairParameters) else stair_parameters_from_dict(s) for s in truth["stairs"])
+
+
+def floor_or_ceiling_by_view(labels, xyz, stations, scan_index, triangle, vertices, triangles,
+                             cos_min: float = 0.7):
+    """Point labels with every horizontal Floor or Ceiling face relabelled by how the scanner saw it:
+    Ceiling where the ray went up to it, Floor where it went down.
+
+    A model's slab is one element, labelled Floor on its top and on its underside alike, though a
+    scan sees the underside as the ceiling of the room below (and a roof's or covering's top as a
+    floor); the ray's direction settles it without trusting the triangles' winding.
+
+    labels (n,) class codes; xyz (n, 3) world points; stations (k, 3) world scanner positions;
+    scan_index (n,) station of each point; triangle (n,) the triangle each point hit (-1: none);
+    vertices, triangles: the scanned mesh. Returns a new (n,) uint8 array.
+    """
+    import numpy as np
+
+    from ..constants import Label
+
+    out = np.asarray(labels).astype(np.uint8).copy()
+    tri = np.asarray(triangle)
+    sel = (tri >= 0) & np.isin(out, [int(Label.FLOOR), int(Label.CEILING)])
+    idx = np.flatnonzero(sel)
+    if not len(idx):
+        return out
+    t = np.asarray(vertices, float)[np.asarray(triangles)[tri[idx]]]
+    nrm = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    nz = np.abs(nrm[:, 2]) / np.maximum(np.linalg.norm(nrm, axis=1), 1e-12)
+    idx = idx[nz > cos_min]
+    up = np.asarray(xyz, float)[idx, 2] > np.asarray(stations, float)[np.asarray(scan_index)[idx], 2]
+    out[idx] = np.where(up, int(Label.CEILING), int(Label.FLOOR))
+    return out
