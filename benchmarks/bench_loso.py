@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """Leave-one-source-out validation of the point classifier: does it hold on scenes it was not trained on?
 
-    python benchmarks/bench_loso.py                        # the five sources, ~10-15 min on 2 cores
+    python benchmarks/bench_loso.py                        # the five sources, ~11 min on a shared 2-core machine
+    python benchmarks/bench_loso.py --scenes 6 --points 150000 --ifc-models 0 --trees 12 --rows 500000   # larger
     python benchmarks/bench_loso.py --unclassified         # also learn code 0 (no surface) as a class
     python benchmarks/bench_loso.py --variety              # our generator's scenes with wider variety
     python benchmarks/bench_loso.py --shipped              # also score the shipped model on every source
@@ -35,16 +36,16 @@ import time
 from pathlib import Path
 
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-ap.add_argument("--scenes", type=int, default=6, help="scenes per simulated source")
-ap.add_argument("--points", type=int, default=150_000, help="points per simulated scene")
-ap.add_argument("--ifc-points", type=int, default=250_000, help="points per IFC building scan")
-ap.add_argument("--ifc-models", type=int, default=0, help="only the first this many IFC models (0: all)")
+ap.add_argument("--scenes", type=int, default=3, help="scenes per simulated source")
+ap.add_argument("--points", type=int, default=60_000, help="points per simulated scene")
+ap.add_argument("--ifc-points", type=int, default=120_000, help="points per IFC building scan")
+ap.add_argument("--ifc-models", type=int, default=6, help="only the first this many IFC models (0: all)")
 ap.add_argument("--sources", default="synth,rough,mobile,rgbd,ifc")
 ap.add_argument("--ifc-slab-labels", action="store_true",
                 help="keep ifc_buildings' labels (a slab Floor on both sides) instead of Floor / Ceiling by view")
-ap.add_argument("--trees", type=int, default=12)
+ap.add_argument("--trees", type=int, default=8)
 ap.add_argument("--max-depth", type=int, default=20)
-ap.add_argument("--rows", type=int, default=500_000, help="training representatives per fold (random subsample)")
+ap.add_argument("--rows", type=int, default=150_000, help="training representatives per fold (random subsample)")
 ap.add_argument("--unclassified", action="store_true", help="train code 0 (no surface) as a class")
 ap.add_argument("--variety", action="store_true", help="simulated scenes with the scene builder's wider stair variety")
 ap.add_argument("--props", type=int, default=0,
@@ -52,6 +53,9 @@ ap.add_argument("--props", type=int, default=0,
                      "features, railings; TLS and rough) to every fold's training, never held out, so the "
                      "test sets stay those of a run without it")
 ap.add_argument("--shipped", action="store_true", help="also score the shipped model on every source")
+ap.add_argument("--props-off", action="store_true",
+                help="the --props scenes without the props (the same buildings and scans): a control for the "
+                     "extra training data")
 ap.add_argument("--jobs", type=int, default=2)
 ap.add_argument("--quiet", action="store_true", help="only the summary table, not every fold's report")
 args = ap.parse_args()
@@ -89,7 +93,7 @@ def _spec(source: str, i: int) -> dict:
     elif source == "mobile":
         spec.update(mode="mobile", noise=float(rng.uniform(0.003, 0.01)))
     elif source == "props":
-        spec.update(props=True, mode="rough" if i % 3 == 2 else "tls")
+        spec.update(props=not args.props_off, mode="rough" if i % 3 == 2 else "tls")
     elif source == "rgbd":
         spec.update(mode="rgbd", n_points=min(args.points, 120_000))
         if i % 2:
