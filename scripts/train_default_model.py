@@ -101,7 +101,7 @@ def all_sources_spec(seed: int, i: int) -> dict:
     return spec
 
 
-def ifc_scenes(feature_config: dict | None, n_points: int = 400_000) -> list:
+def ifc_scenes(feature_config: dict | None, n_points: int = 400_000, models: int = 0) -> list:
     """Virtual scans of every public IFC building benchmarks/ifc_buildings.py knows (absent
     files skipped): one TLS survey and one rough survey each, labelled from the IFC classes."""
     sys.path.insert(0, str(REPO / "benchmarks"))
@@ -111,7 +111,7 @@ def ifc_scenes(feature_config: dict | None, n_points: int = 400_000) -> list:
     from scan2ifc.types import PointCloud
 
     out = []
-    for rel in ib.MODELS:
+    for rel in ib.MODELS[:models] if models else ib.MODELS:
         path = ib.SHARED / rel
         if not path.is_file():
             continue
@@ -159,6 +159,8 @@ def main(argv=None) -> int:
     ap.add_argument("--all-sources", action="store_true",
                     help="train on every source: rough surveys, foot depth frames, wider props, the public IFC "
                          "buildings; code 0 (no surface) learned as a class")
+    ap.add_argument("--ifc-points", type=int, default=400_000, help="points per IFC building scan (--all-sources)")
+    ap.add_argument("--ifc-models", type=int, default=0, help="only the first this many IFC buildings (0: all)")
     ap.add_argument("-o", "--output", type=Path, default=default_model_path())
     args = ap.parse_args(argv)
 
@@ -174,7 +176,7 @@ def main(argv=None) -> int:
         fc["coarse_radius"] = args.coarse_radius
     train = [make_scene(TRAIN_SEED0 + i, i, fc, args.all_sources) for i in range(args.scenes)]
     if args.all_sources:
-        train += ifc_scenes(fc)
+        train += ifc_scenes(fc, args.ifc_points, args.ifc_models)
     test = [make_scene(TEST_SEED0 + i, i, fc) for i in range(args.test_scenes)]
     t1 = time.perf_counter()
     print(f"simulated and featurised {len(train)} + {len(test)} scenes in {t1 - t0:.0f} s", flush=True)
