@@ -205,7 +205,8 @@ def main() -> int:
         print(f"{held}: no-surface points {z['n_points']}, called stair/railing {z['stair_or_railing']}, "
               f"called 0 {z['unclassified']}", flush=True)
     summary("leave-one-source-out" + (" (code 0 learned)" if args.unclassified else "")
-            + (f" (+{args.props} props scenes in training)" if args.props else ""), results)
+            + (f" (+{args.props} {'plain' if args.props_off else 'props'} scenes in training)" if args.props else ""),
+            results)
     if args.shipped:
         model = load_default_model()
         summary("shipped model (trained on our generator's TLS, mobile and RGB-D scenes: synth, mobile and rgbd "
