@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry import Patch, PlanGaps, plan_overlap
-from .patches import WELL_SEEN, PatchSet, bbox, bbox_gap
+from .patches import WELL_SEEN, PatchSet, bbox, bbox_gap, reliable
 from .scene import Scene
 from .settings import ExtractionSettings
 
@@ -55,6 +55,28 @@ END_EDGE = 0.02
 MIN_END_SIGMA = 0.003
 #: the patches of a chain's points are padded by this, below them more (metres)
 CHAIN_PAD, CHAIN_PAD_BELOW = 0.05, 0.3
+#: two treads in line: long axes parallel within this (degrees)...
+IN_LINE_ANGLE = 10.0
+#: ...the upper one's centre within this share of the shorter tread's length of the lower one's line...
+IN_LINE_ACROSS = 0.25
+#: ...and at most this far from it along the run (metres: a landing of a straight stair and the treads next to it)
+IN_LINE_REACH = 3.0
+
+
+def in_line(a: Patch, b: Patch) -> bool:
+    """Whether tread ``b`` lies on tread ``a``'s line up the run, however far
+    along it: parallel, well seen, centred on the same line. Between them the
+    scan may have missed a landing of a straight stair (a person stood on it,
+    a gap in the data), which leaves more plan between two treads than the
+    adjacency allows for the risers skipped; what the gap holds (treads on the
+    pitch or a landing) is told when the chain is cut into flights."""
+    if a.floor or b.floor or not (reliable(a) and reliable(b)):
+        return False
+    if abs(float(a.axes[0] @ b.axes[0])) < math.cos(math.radians(IN_LINE_ANGLE)):
+        return False
+    off = b.centroid - a.centroid
+    return (abs(float(off @ a.axes[0])) <= IN_LINE_ACROSS * min(a.major, b.major)
+            and abs(float(off @ a.axes[1])) <= IN_LINE_REACH)
 
 
 def typical_riser(gaps, settings: ExtractionSettings) -> float | None:
@@ -102,9 +124,8 @@ def longest_chain(ps: PatchSet, settings: ExtractionSettings, active: list[int],
             if P[a].floor and P[b].floor:
                 continue
             gap_max = s.adjacency + s.skip_slope * max(0.0, dz - s.min_riser)
-            if bbox_gap(boxes[a], boxes[b]) > gap_max:
-                continue
-            if gap(P[a], P[b]) > gap_max:
+            near = bbox_gap(boxes[a], boxes[b]) <= gap_max and gap(P[a], P[b]) <= gap_max
+            if not near and not (dz >= 2 * s.min_riser and in_line(P[a], P[b])):
                 continue
             # (a floor may run on under an open stair)
             if not P[a].floor and (plan_overlap(P[b], P[a]) > s.max_overlap or plan_overlap(P[a], P[b]) > s.max_overlap):
@@ -269,6 +290,142 @@ def close_ends(scene: Scene, ps: PatchSet, path: list[int], settings: Extraction
         else:
             path.append(added)
     return path
+
+
+#: the run's last treads are those parallel to its end tread within this (degrees)
+WALK_PARALLEL = 10.0
+#: a riser face walked to is looked for within this share of a going of where the pitch puts it...
+WALK_REACH = 0.45
+#: ...within this share of the tread's length of its centre line
+WALK_ACROSS = 0.42
+#: a face goes on past its level (a wall, a door) with points within this share of a going of it
+WALK_ON = 0.2
+#: riser faces standing on from the chain's end: at least this many before they count
+WALK_MIN_FACES = 2
+#: the part of a riser's height a face is looked for in: this share of it off either level
+FACE_MARGIN_SHARE = 0.2
+#: a chain's end level placed from riser faces is known to this share of a riser
+VIRTUAL_SIGMA = 0.25
+#: riser faces point along the run within this cosine
+FACING_COS = 0.8
+
+
+def _run_end(ps: PatchSet, path: list[int], top: bool, h: float) -> tuple[Patch, Patch, np.ndarray, float] | None:
+    """The tread at one end of the chain, the well-seen tread nearest it that
+    gives the flight's line there, the run direction away from the chain and the
+    going: the plan step per riser between the parallel well-seen treads next to
+    the end (None unless the end is a tread and that pitch is known)."""
+    order = path[::-1] if top else path
+    end = ps[order[0]]
+    if ps.kind(end) != "tread":
+        return None
+    cos = math.cos(math.radians(WALK_PARALLEL))
+    run: list[Patch] = []
+    for i in order:
+        p = ps[i]
+        if ps.kind(p) != "tread":
+            break
+        if not reliable(p):
+            # (the end tread may be a strip seen edge-on: its line is the flight's)
+            if run:
+                break
+            continue
+        if run and abs(float(p.axes[0] @ run[0].axes[0])) < cos:
+            break
+        run.append(p)
+    if len(run) < 2:
+        return None
+    ref = run[0]
+    d = ref.axes[1] if float((ref.centroid - run[1].centroid) @ ref.axes[1]) >= 0 else -ref.axes[1]
+    steps = [abs(float((a.centroid - b.centroid) @ d)) / max(1, round(abs(a.elevation - b.elevation) / h))
+             for a, b in zip(run[:-1], run[1:], strict=True)]
+    # the line across: the widest tread's (the end ones may be seen in part)
+    return end, max(run, key=lambda p: p.major), d, float(np.median(steps))
+
+
+def walk_faces(scene: Scene, ps: PatchSet, path: list[int], settings: ExtractionSettings) -> list[int]:
+    """The chain carried on past an end tread along the riser faces that stand on
+    beyond it on the flight's pitch: seen from its foot, a flight shows its riser
+    faces far higher up than its treads (seen edge-on), and seen from above the
+    reverse. Face after face, one going further along the run and one riser
+    further in elevation, each looked for where the one before puts it; the
+    level the last face reaches is the flight's end, a patch nobody saw (the
+    treads between are missing treads on the pitch). A wall or a post stands
+    at one place and so gives one face at most."""
+    if len(path) < 3 or scene.strict:
+        return path
+    h = typical_riser(np.diff([ps[i].elevation for i in path]), settings)
+    if h is None:
+        return path
+    xy, z = scene.pts[:, :2], scene.pts[:, 2]
+    path = list(path)
+    for top in (True, False):
+        found = _run_end(ps, path, top, h)
+        if found is None:
+            continue
+        end, ref, d, g = found
+        facing = (scene.vertical & ~scene.is_floor & (np.abs(scene.normals[:, :2] @ d) > FACING_COS)
+                  & (np.abs((xy - ref.centroid) @ ref.axes[0]) < WALK_ACROSS * ref.major))
+        sv = (xy - ref.centroid) @ d
+        sign = 1.0 if top else -1.0
+        # the first face stands at the end tread's edge, the end's centre on the pitch
+        at = float((end.centroid - ref.centroid) @ d) + 0.5 * g
+        faces = _walk(z, facing, sv, end.elevation, sign, at, h, g, settings)
+        if faces < WALK_MIN_FACES:
+            continue
+        at = 0.5 * g + float((end.centroid - ref.centroid) @ d) + (faces - 0.5) * g
+        level = Patch(
+            index=np.zeros(0, np.int64), elevation=float(end.elevation + sign * faces * h), sigma=float(VIRTUAL_SIGMA * h),
+            cells=np.zeros(0, np.int64), centroid=ref.centroid + d * (at - g), axes=np.eye(2), major=0.0, minor=0.0,
+            area=0.0, floor=not top,
+        )
+        added = ps.add(level)
+        log.info("%d riser faces on %s the chain's end: the flight %s at %.3f m", faces, "above" if top else "below",
+                 "arrives" if top else "starts", level.elevation)
+        if top:
+            path.append(added)
+        else:
+            path.insert(0, added)
+    return path
+
+
+def _walk(z, facing, sv, z0, sign, at, h, g, settings: ExtractionSettings) -> int:
+    """How many risers the faces beyond a chain's end climb: face after face on
+    the pitch, each looked for where the one before puts it; a run of missing
+    faces (a gap in the data, a person) is bridged by the pitch when at least
+    two faces in a row stand on beyond it, at most ``max_missing`` of them."""
+    found: list[int] = []
+    missed = 0
+    for j in range(2 * (settings.max_missing + 1)):
+        lo, hi = sorted((z0 + sign * j * h, z0 + sign * (j + 1) * h))
+        sel = facing & (np.abs(sv - at) < WALK_REACH * g) & lower_face_band(z, lo, hi)
+        # (on the pitch the window is narrow: a far face needs fewer points)
+        need = settings.riser_min_points if len(found) < WALK_MIN_FACES else settings.riser_min_points // 2
+        # a riser's face stops at its level; a wall or a door at that place goes on past it
+        lo2, hi2 = sorted((z0 + sign * (j + 1) * h, z0 + sign * (j + 2) * h))
+        on = float(np.median(sv[sel])) if sel.any() else at
+        goes_on = np.count_nonzero(facing & (np.abs(sv - on) < WALK_ON * g) & lower_face_band(z, lo2, hi2))
+        if np.count_nonzero(sel) >= need and goes_on <= END_GOES_ON * np.count_nonzero(sel):
+            found.append(j)
+            missed = 0
+            at = on + g
+            continue
+        missed += 1
+        at += g
+        if missed > settings.max_missing or (not found and missed > 0):
+            break
+    # the faces count up to the last one that began a run of two (a lone face past a gap is no step)
+    while len(found) >= 2 and found[-1] - found[-2] > 1:
+        found.pop()
+    if len(found) == 1 or (found and found[0] != 0):
+        return 0
+    return found[-1] + 1 if found else 0
+
+
+def lower_face_band(z: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Points of a riser face between levels ``lo`` and ``hi``, away from its edges (a nosing, a floor's rim)."""
+    h = hi - lo
+    return (z > lo + FACE_MARGIN_SHARE * h) & (z < hi - FACE_MARGIN_SHARE * h)
 
 
 def stair_up(scene: Scene, ps: PatchSet, path: list[int]) -> np.ndarray:

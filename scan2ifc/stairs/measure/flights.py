@@ -37,6 +37,10 @@ FACING_ACROSS, FACING_ALONG = 0.4, 1.5
 FACE_BAND = (0.2, 0.8)
 #: an unseen landing's elevation is known to this share of a riser
 VIRTUAL_SIGMA = 0.25
+#: two treads of a straight run farther apart than their risers' goings by this many goings have a landing between
+LANDING_EXCESS_GOINGS = 1.5
+#: a riser face is counted within this share of a going of where the pitch puts it
+PITCH_REACH = 0.4
 
 
 @dataclass(frozen=True)
@@ -185,7 +189,11 @@ def virtual_landing(scene: Scene, ps: PatchSet, below: list[int], above: list[in
         band = (z > a.elevation + (j + lo) * h_ref) & (z < a.elevation + (j + hi) * h_ref)
         ca[j], cb[j] = np.count_nonzero(fa & band), np.count_nonzero(fb & band)
     scores = [ca[:k].sum() + cb[k:].sum() for k in range(1, m)]
-    k = 1 + int(np.argmax(scores))
+    return _add_virtual(ps, a, b, 1 + int(np.argmax(scores)), m, h_ref)
+
+
+def _add_virtual(ps: PatchSet, a: Patch, b: Patch, k: int, m: int, h_ref: float) -> int:
+    """Add a landing nobody saw ``k`` of the ``m`` risers from tread ``a`` up to tread ``b``; its index."""
     elevation = a.elevation + k * (b.elevation - a.elevation) / m
     patch = Patch(
         index=np.zeros(0, np.int64), elevation=float(elevation), sigma=float(VIRTUAL_SIGMA * h_ref),
@@ -193,8 +201,86 @@ def virtual_landing(scene: Scene, ps: PatchSet, below: list[int], above: list[in
         area=0.0, floor=False,
     )
     added = ps.add(patch)
-    log.info("landing not seen: placed at %.3f m from the riser faces (%d of %d risers below it)", elevation, k, m)
+    log.info("landing not seen: placed at %.3f m (%d of %d risers below it)", elevation, k, m)
     return added
+
+
+def _pitch(scene: Scene, ps: PatchSet, flight: list[int], h_ref: float) -> tuple[np.ndarray, float] | None:
+    """The run direction of a flight's treads so far and its going: the median plan
+    step per riser between its well-seen treads (None when no two are: a tread's
+    depth is no going where the scan saw strips of treads)."""
+    good = [ps[i] for i in flight if reliable(ps[i])]
+    if not good:
+        return None
+    d = pooled_minor_axis([scene.pts[p.index, :2] for p in good])
+    if d is None:
+        return None
+    steps = []
+    for i, j in zip(flight[:-1], flight[1:], strict=True):
+        p, q = ps[i], ps[j]
+        m = round((q.elevation - p.elevation) / h_ref)
+        if m >= 1 and reliable(p) and reliable(q):
+            steps.append(abs(float((q.centroid - p.centroid) @ d)) / m)
+    return (d, float(np.median(steps))) if steps else None
+
+
+def landing_in_line(scene: Scene, ps: PatchSet, flight: list[int], t: int, h_ref: float) -> float | None:
+    """The flight's going when a landing nobody saw lies between the flight's last tread and
+    tread ``t`` straight ahead: more plan between them than the goings of the risers
+    between them take, by over a going and a half. Treads missing on the
+    flight's regular pitch (a gap in the data, a person) leave just those goings;
+    a landing leaves its own depth besides. None when there is none (or the
+    flight's pitch is not known)."""
+    a, b = ps[flight[-1]], ps[t]
+    m = round((b.elevation - a.elevation) / h_ref)
+    if m < 2 or not reliable(b):
+        return None
+    pitch = _pitch(scene, ps, flight, h_ref)
+    if pitch is None:
+        return None
+    d, g = pitch
+    return g if abs(float((b.centroid - a.centroid) @ d)) > (m + LANDING_EXCESS_GOINGS) * g else None
+
+
+def landing_along_run(scene: Scene, ps: PatchSet, flight: list[int], t: int, nxt: int | None, h_ref: float) -> bool:
+    """Whether patch ``t``, next after the flight's treads, is a landing seen as a
+    strip along the run (its sides, the rest hidden by a person or a gap): long
+    along the flight's run, over twice the flight's going, where a tread is long
+    across it, and the tread after it (``nxt``) square to the run again (a straight
+    stair: after a turn, winders and the next flight's treads all lie along the old run)."""
+    p = ps[t]
+    if nxt is None or not reliable(p) or not reliable(ps[nxt]):
+        return False
+    pitch = _pitch(scene, ps, flight, h_ref)
+    if pitch is None:
+        return False
+    d, g = pitch
+    square = math.cos(math.radians(TURN_ANGLE))
+    return (abs(float(p.axes[0] @ d)) >= square and p.major > LANDING_DEPTH_RATIO * g
+            and abs(float(ps[nxt].axes[1] @ d)) >= square)
+
+
+def straight_landing(scene: Scene, ps: PatchSet, a: Patch, b: Patch, h_ref: float, g: float) -> int:
+    """A landing nobody saw between treads ``a`` and ``b`` of a straight run:
+    below it the risers stand on the lower flight's pitch ahead of ``a``, above
+    it on the upper flight's pitch behind ``b`` (going ``g``); it is placed at the
+    level that puts the most riser faces where their flight's pitch says. Added to the patches."""
+    m = round((b.elevation - a.elevation) / h_ref)
+    d = _run_dir(a, b.centroid)
+    xy, z = scene.pts[:, :2], scene.pts[:, 2]
+    face = (scene.vertical & ~scene.is_floor & (np.abs(scene.normals[:, :2] @ d) > FACING_COS)
+            & (np.abs((xy - a.centroid) @ a.axes[0]) < FACING_ACROSS * a.major))
+    s = (xy - a.centroid) @ d
+    sb = float((b.centroid - a.centroid) @ d)
+    lo, hi = FACE_BAND
+    below, above = np.zeros(m), np.zeros(m)
+    for j in range(m):
+        band = face & (z > a.elevation + (j + lo) * h_ref) & (z < a.elevation + (j + hi) * h_ref)
+        # riser j+1 above a: a's front riser and those after it, or those before b
+        below[j] = np.count_nonzero(band & (np.abs(s - (0.5 + j) * g) < PITCH_REACH * g))
+        above[j] = np.count_nonzero(band & (np.abs(s - (sb - (m - j - 0.5) * g)) < PITCH_REACH * g))
+    scores = [below[:k].sum() + above[k:].sum() for k in range(1, m)]
+    return _add_virtual(ps, a, b, 1 + int(np.argmax(scores)), m, h_ref)
 
 
 def split_turns(scene: Scene, ps: PatchSet, flights: list[FlightNodes], path: list[int], h_ref: float,
@@ -206,6 +292,21 @@ def split_turns(scene: Scene, ps: PatchSet, flights: list[FlightNodes], path: li
     for f in flights:
         cur_start, cur = f.start, []
         for ti, t in enumerate(f.treads):
+            nxt = f.treads[ti + 1] if ti + 1 < len(f.treads) else None
+            if cur and landing_along_run(scene, ps, cur, t, nxt, h_ref):
+                out.append(FlightNodes(cur_start, tuple(cur), t))
+                cur_start, cur = t, []
+                continue
+            g = landing_in_line(scene, ps, cur, t, h_ref) if cur and not turns(scene, ps, cur, ps[t]) else None
+            if g is not None:
+                # a straight run with a landing nobody saw (in part: seen, it would have cut the chain)
+                landing = landing_between(ps, ps[cur[-1]], ps[t], used, settings)
+                if landing is None:
+                    landing = straight_landing(scene, ps, ps[cur[-1]], ps[t], h_ref, g)
+                used.add(landing)
+                out.append(FlightNodes(cur_start, tuple(cur), landing))
+                cur_start, cur = landing, [t]
+                continue
             if cur and turns(scene, ps, cur, ps[t]):
                 if landing_at_turn(ps, cur, ps[t]):
                     # the flight turns right after a "tread" deeper than its

@@ -10,7 +10,7 @@ import numpy as np
 
 from ...types import StairParameters
 from ..stair_type import ifc_stair_type
-from .chain import close_ends, regular
+from .chain import close_ends, regular, walk_faces
 from .flight import FlightFrame, measure_flight
 from .flights import split_flights
 from .handrail import handrail_height
@@ -30,7 +30,7 @@ class MeasuredStair:
 
 def measure_chain(scene: Scene, ps: PatchSet, path: list[int], settings: ExtractionSettings) -> MeasuredStair:
     """Measure the stair along a chain of patches (raises ExtractionError when it cannot be)."""
-    path = close_ends(scene, ps, regular(ps, path, settings), settings)
+    path = close_ends(scene, ps, walk_faces(scene, ps, regular(ps, path, settings), settings), settings)
     nodes, h_ref = split_flights(scene, ps, path, settings)
     flights, frames = [], []
     prev_dir = None
