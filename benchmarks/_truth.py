@@ -130,6 +130,7 @@ class FamilyTally:
         self.n = defaultdict(int)
         self.v = defaultdict(list)
         self.time = 0.0
+        self.width_bias = defaultdict(list)  # stair style -> signed width errors (measured - true)
 
     def add(self, case: Case, found, seconds: float) -> None:
         self.time += seconds
@@ -157,12 +158,20 @@ class FamilyTally:
                 err = abs(mv.value - tv)
                 v[key].append(err)
                 v[key + "_cov"].append(err <= 2 * mv.uncertainty + 0.001)
+            styles = case.info.get("styles", [])
+            if np.isfinite(t.width) and t.stair < len(styles) and styles[t.stair]:
+                self.width_bias[styles[t.stair]].append(m.width.value - t.width)
         if case.positional:
             for k, s in enumerate(case.stairs):
                 ks = {mk for t, _, mk in pairs if t.stair == k}
                 if len(s.flights) > 1 and ks:
                     got = found[min(ks)]
                     v["landings_ok"].append(len(got.landings) == s.landings)
+
+    def bias_cell(self, style: str) -> str:
+        """Mean signed width error of one stair style, millimetres (flights)."""
+        b = self.width_bias.get(style)
+        return f"{1000 * np.mean(b):+.1f} ({len(b)})" if b else "n/a"
 
     def cells(self) -> dict:
         n, v = self.n, self.v

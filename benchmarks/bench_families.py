@@ -89,7 +89,8 @@ def synthetic_cases(family: str, count: int, base_seed: int = 100, n_points: int
             stairs = [TruthStair([first], 0, stairs[0].name)]
             positional = False
         _visible(stairs, xyz, labels)
-        yield Case(f"{family}-{kind}-{turn}-{seed}", scan.cloud, stairs, labels, positional)
+        styles = [d.get("material", "") for d in scan.truth["scene"].get("designs", [])]
+        yield Case(f"{family}-{kind}-{turn}-{seed}", scan.cloud, stairs, labels, positional, {"styles": styles})
 
 
 def cases(family: str, count: int, args):
@@ -163,6 +164,9 @@ def main(argv=None) -> int:
     cells = {c: tallies[c].cells() for c in cols}
     for r in rows:
         print(f"{r:<32}" + "".join(f"{cells[c][r]:>{width}}" for c in cols))
+    styles = sorted({s for c in cols for s in tallies[c].width_bias})
+    for s in styles:
+        print(f"{'width bias ' + s + ' [mm] (n)':<32}" + "".join(f"{tallies[c].bias_cell(s):>{width}}" for c in cols))
     return 0
 
 

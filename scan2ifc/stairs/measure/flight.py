@@ -14,7 +14,7 @@ from ...errors import ExtractionError
 from ...types import Flight, Measured
 from ..geometry import robust_centre, robust_extent, spread_uncertainty
 from .flights import FlightNodes
-from .lines import edge_quantile, fill_linear, frame, pooled_minor_axis, unit
+from .lines import fill_linear, frame, noisy_edge, pooled_minor_axis, unit
 from .patches import LONG_RATIO, WELL_SEEN, PatchSet
 from .risers import FACING_COS, RiserFaces, Run, find_riser_faces, lower_face, open_risers, settle_risers
 from .scene import Scene
@@ -169,17 +169,35 @@ def _tread_edges(tread_patch, raw_tread: dict, walk_tread: dict, d: np.ndarray, 
     return np.array(fronts), np.array(backs), np.array(rights) - np.array(lefts)
 
 
-def _pooled_width(sides: list[np.ndarray]) -> tuple[float, float, float]:
+def _pooled_width(sides: list[np.ndarray], noise: float) -> tuple[float, float, float]:
     """Width, centre line and width uncertainty from the points across the run of
-    every surface of the flight, pooled: the quantiles of thousands of points
-    are far steadier than of hundreds; the edges are the second point from
-    either end (railings and balusters shade the outer centimetres of the
-    treads, so quantile edges that assume even cover would cut it off)."""
+    every surface of the flight, pooled: the outermost of thousands of points
+    are far steadier than of hundreds (railings and balusters shade the outer
+    centimetres of the treads, so quantile edges that assume even cover would
+    cut it off), less the reach of the scan's ``noise`` beyond the edge
+    (:func:`~.lines.noisy_edge`)."""
     pooled_t = np.concatenate(sides)
-    q = edge_quantile(len(pooled_t))
-    t_lo, t_hi = robust_extent(pooled_t, q)
+    t_hi, s_hi = noisy_edge(pooled_t, noise)
+    t_lo, s_lo = noisy_edge(-pooled_t, noise)
+    t_lo = -t_lo
     width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
-    return width_v, t_mid, width_v * math.sqrt(2 * q / len(pooled_t))
+    return width_v, t_mid, float(np.hypot(s_lo, s_hi))
+
+
+def _tread_noise(ps: PatchSet, tread_ids: list[int]) -> float:
+    """The scan's noise on the treads (their planes' spread), a stand-in where no riser face was seen."""
+    return float(np.median([ps[i].sigma for i in tread_ids])) if tread_ids else 0.0
+
+
+def _face_noise(faces: RiserFaces, fallback: float) -> float:
+    """The scan's noise across a vertical face: the spread of the riser faces'
+    points about their planes (range noise at the grazing angles the sides of
+    the treads are seen at, and the registration between stations, both show
+    there); ``fallback`` where no face was seen."""
+    seen = faces.support > 0
+    if not seen.any():
+        return fallback
+    return float(np.median(faces.sigma[seen] * np.sqrt(faces.support[seen])))
 
 
 def _predicted_risers(fronts: np.ndarray, backs: np.ndarray, risers: int) -> tuple[np.ndarray, float]:
@@ -203,7 +221,7 @@ def _riser_pass(scene: Scene, ps: PatchSet, settings: ExtractionSettings, f: Fli
     """Tread edges, width, predicted risers, riser faces and settled risers in the run ``d``."""
     d, n = frame(d)
     fronts, backs, widths = _tread_edges(lv.tread_patch, raw_tread, walk_tread, d, n)
-    width_v, t_mid, _ = _pooled_width([walk_tread[i] @ n for i in tread_ids])
+    width_v, t_mid, _ = _pooled_width([walk_tread[i] @ n for i in tread_ids], _tread_noise(ps, tread_ids))
     log.debug("width %.3f from the treads (per tread %s)", width_v, np.round(widths[np.isfinite(widths)], 3).tolist())
     pred, g_pred = _predicted_risers(fronts, backs, len(lv.levels) - 1)
     run = Run(d, n, t_mid, width_v)
@@ -228,7 +246,8 @@ def _face_direction(groups, d: np.ndarray) -> np.ndarray | None:
     return d_new
 
 
-def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_tread) -> tuple[float, float, float]:
+def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_tread,
+                 noise: float) -> tuple[float, float, float]:
     """The width once more in the final frame, from the treads and the riser
     faces together: balusters and walls shade the ends of the treads from
     a scanner, while it sees the risers across their whole width."""
@@ -253,7 +272,7 @@ def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_
             # past the tread above; the riser stops under it)
             rxy = scene.raw_xy(sel)
             side.append(rxy[free_above(scene, rxy, hi, d)] @ n)
-    return _pooled_width(side)
+    return _pooled_width(side, _face_noise(p.faces, noise))
 
 
 def local_level(scene: Scene, ps: PatchSet, node: int | None, run: Run, s_lo: float, s_hi: float,
@@ -337,15 +356,24 @@ def _heights_and_goings(levels: list, riser_pos: np.ndarray, nodes: list[int], p
     return riser_height, going
 
 
-def _width(width_v: float, width_sigma: float, widths: np.ndarray) -> Measured:
-    """The width: the pooled edges, with the spread of the treads' own widths."""
+def _width(width_v: float, width_sigma: float, widths: np.ndarray, spacing: float) -> Measured:
+    """The width: the pooled edges, their uncertainty (:func:`_pooled_width`) with
+    the points' ``spacing`` (a grid's cell: an edge lies anywhere within one);
+    the spread of the treads' own widths (partly seen treads are narrower) as its residual."""
     w_ok = widths[np.isfinite(widths)]
+    sigma = width_sigma if np.isfinite(width_sigma) else MIN_WIDTH_SIGMA
     return Measured(
         width_v,
-        max(spread_uncertainty(w_ok, floor=width_sigma), width_sigma) if len(w_ok) >= 2 else max(width_sigma, MIN_WIDTH_SIGMA),
+        float(np.hypot(sigma, spacing / math.sqrt(12.0))),
         int(len(w_ok)),
         float(np.std(w_ok)) if len(w_ok) >= 2 else 0.0,
     )
+
+
+def _spacing(ps: PatchSet, tread_ids: list[int], walk_tread: dict) -> float:
+    """The typical spacing of the treads' points (metres): the root of the area per point."""
+    per = [math.sqrt(ps[i].area / len(walk_tread[i])) for i in tread_ids if len(walk_tread[i])]
+    return float(np.median(per)) if per else 0.0
 
 
 def _end_levels(scene, ps, f, run: Run, levels: list, riser_pos, settings) -> tuple[Measured, Measured]:
@@ -374,7 +402,7 @@ def measure_flight(scene: Scene, ps: PatchSet, f: FlightNodes, settings: Extract
     tread_ids = [tp for tp in lv.tread_patch[1:] if tp is not None]
     d, p, walk_tread = _run_direction_and_risers(scene, ps, settings, f, lv, tread_ids, prev_dir)
     levels = list(lv.levels)
-    width_v, t_mid, width_sigma = _final_width(scene, p, d, levels, tread_ids, walk_tread)
+    width_v, t_mid, width_sigma = _final_width(scene, p, d, levels, tread_ids, walk_tread, _tread_noise(ps, tread_ids))
     d, n = frame(d)
     run = Run(d, n, t_mid, width_v)
     riser_pos = p.riser_pos
@@ -394,7 +422,7 @@ def measure_flight(scene: Scene, ps: PatchSet, f: FlightNodes, settings: Extract
         goings=tuple(float(g) for g in goings),
         riser_height=riser_height,
         going=going,
-        width=_width(width_v, width_sigma, p.widths),
+        width=_width(width_v, width_sigma, p.widths, _spacing(ps, tread_ids, walk_tread)),
         direction=(float(d[0]), float(d[1])),
         start=(float(start_xy[0] + o[0]), float(start_xy[1] + o[1]), float(levels[0] + o[2])),
         end=(float(end_xy[0] + o[0]), float(end_xy[1] + o[1]), float(levels[-1] + o[2])),

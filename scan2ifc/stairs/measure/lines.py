@@ -4,6 +4,7 @@ spread of point groups, a robust line, a linear fill."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import erfc
 
 from ...errors import ExtractionError
 
@@ -79,3 +80,88 @@ def edge_quantile(count) -> float:
     either end (the rims are so thinly covered that any quantile which assumes
     even cover would cut them off), within [EDGE_Q_MIN, EDGE_Q_MAX]."""
     return float(np.clip(2.0 / count, EDGE_Q_MIN, EDGE_Q_MAX))
+
+
+#: the edge is read off the point with this many beyond it: at least one, as the second from the end...
+EDGE_RANK = 1.0
+#: ...and where the surface's noise carries it this many noise widths inside the edge
+EDGE_DEPTH = 1.0
+#: a second search starts past this share of the points (a sparse fringe: the rim, or strays)
+START_SHARE = 0.005
+#: the density of a rim is counted over this span (metres), inside its noisy tail...
+RIM_SPAN = 0.02
+#: ...which reaches this many noise widths into the surface
+RIM_TAIL = 2.0
+#: the density and the edge are found again from the edge found, this many times
+EDGE_PASSES = 3
+#: relative uncertainty of the noise width a rim is corrected by
+NOISE_REL = 0.25
+
+
+def _tail(y):
+    """E[(Z - y)+] of a standard normal Z: the points beyond ``e + y noise`` of a
+    surface of unit density ending at ``e``, per noise width."""
+    y = np.asarray(y, float)
+    return np.exp(-0.5 * y * y) / np.sqrt(2 * np.pi) - 0.5 * y * erfc(y / np.sqrt(2.0))
+
+
+def _tail_inverse(target: float) -> float:
+    """The ``y`` at which :func:`_tail` is ``target`` (it falls monotonically)."""
+    lo, hi = -10.0 * target - 10.0, 10.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _tail(mid) > target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def noisy_edge(u: np.ndarray, noise: float) -> tuple[float, float]:
+    """The outer edge (towards larger ``u``) of a surface's points ``u`` across
+    it, seen with a normal ``noise`` (metres), and the edge's standard uncertainty.
+
+    With a density ``rho`` at the rim, ``R`` points lie beyond ``e + y noise``
+    where ``rho noise E[(Z - y)+] = R``: so the point with ``R`` beyond it, less
+    ``y noise``, is the edge. ``R`` is taken where that point lies about one
+    noise width inside the edge: the outermost points are the noise's tails
+    (thousands of pooled points with centimetres of noise, a mobile scanner's
+    or the registration between stations, put them centimetres beyond the
+    edge). On a sparse rim without noise it is the second point from the end.
+
+    The rim's density is counted just inside the edge found, starting from the
+    second point from the end. A sparse fringe beyond the bulk of the points
+    is either the rim itself, thinly seen (walls, balusters and the tread
+    above shade it), or strays and mixed pixels over a gap to a wall; the
+    points cannot tell which, so the uncertainty spans the edge found from a
+    start past ``START_SHARE`` of the points as well."""
+    asc = np.sort(np.asarray(u, float))
+    n_pts = len(asc)
+    if n_pts < 3:
+        return (float(asc[-1]) if n_pts else float("nan")), float("nan")
+    noise = max(float(noise), 1e-5)
+    e, sigma = _settle(asc, noise, EDGE_RANK)
+    e_in, _ = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts))
+    return e, float(np.hypot(sigma, e - e_in))
+
+
+def _beyond(asc: np.ndarray, rank: float) -> float:
+    """The value with ``rank`` of the (ascending) values beyond it, interpolated."""
+    return float(np.interp(len(asc) - 1 - rank, np.arange(len(asc)), asc))
+
+
+def _settle(asc: np.ndarray, noise: float, start_rank: float) -> tuple[float, float]:
+    """:func:`noisy_edge` from the point with ``start_rank`` points beyond it: the edge and its uncertainty."""
+    n_pts = len(asc)
+    e, sigma = _beyond(asc, start_rank), float("nan")
+    for _ in range(EDGE_PASSES):
+        k = e - RIM_TAIL * noise
+        rho = (np.searchsorted(asc, k) - np.searchsorted(asc, k - RIM_SPAN)) / RIM_SPAN
+        if rho <= 0:
+            break
+        m = rho * noise
+        rank = min(max(EDGE_RANK, m * float(_tail(-EDGE_DEPTH))), n_pts - 1.0)
+        y = _tail_inverse(rank / m)
+        # (never past the second point from the end: a rim so sparse that its
+        # spacing would carry the edge further is too thinly seen to say)
+        e = min(_beyond(asc, rank) - y * noise, _beyond(asc, EDGE_RANK))
+        density_there = rho * 0.5 * float(erfc(y / np.sqrt(2.0)))
+        sigma = float(np.hypot(np.sqrt(rank) / max(density_there, 1e-9), NOISE_REL * abs(y) * noise))
+    return e, sigma
