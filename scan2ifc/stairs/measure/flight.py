@@ -169,16 +169,17 @@ def _tread_edges(tread_patch, raw_tread: dict, walk_tread: dict, d: np.ndarray, 
     return np.array(fronts), np.array(backs), np.array(rights) - np.array(lefts)
 
 
-def _pooled_width(sides: list[np.ndarray], noise: float) -> tuple[float, float, float]:
+def _pooled_width(sides: list[np.ndarray], noise: float, faces: list[np.ndarray] = ()) -> tuple[float, float, float]:
     """Width, centre line and width uncertainty from the points across the run of
     every surface of the flight, pooled: the outermost of thousands of points
     are far steadier than of hundreds (railings and balusters shade the outer
     centimetres of the treads, so quantile edges that assume even cover would
     cut it off), less the reach of the scan's ``noise`` beyond the edge
-    (:func:`~.lines.noisy_edge`)."""
-    pooled_t = np.concatenate(sides)
-    t_hi, s_hi = noisy_edge(pooled_t, noise)
-    t_lo, s_lo = noisy_edge(-pooled_t, noise)
+    (:func:`~.lines.noisy_edge`; the riser faces' points ``faces`` witness it)."""
+    pooled_t = np.concatenate(list(sides) + list(faces))
+    face_t = np.concatenate(faces) if len(faces) else None
+    t_hi, s_hi = noisy_edge(pooled_t, noise, face_t)
+    t_lo, s_lo = noisy_edge(-pooled_t, noise, None if face_t is None else -face_t)
     t_lo = -t_lo
     width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
     return width_v, t_mid, float(np.hypot(s_lo, s_hi))
@@ -257,6 +258,7 @@ def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_
     sv, tv, zv = xy @ d, xy @ n, pts[:, 2]
     facing = scene.vertical & (np.abs(scene.normals[:, :2] @ d) > FACING_COS) & ~scene.is_floor
     side = [walk_tread[i] @ n for i in tread_ids]
+    faces = []
     support, pos, sigma = p.faces.support, p.riser_pos, p.riser_sigma
     # (not the first and top risers: there the face may run on into a
     # landing's edge, wider than the flight)
@@ -271,8 +273,8 @@ def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_
             # (a wall a classifier called stair, seen beside the riser, runs on up
             # past the tread above; the riser stops under it)
             rxy = scene.raw_xy(sel)
-            side.append(rxy[free_above(scene, rxy, hi, d)] @ n)
-    return _pooled_width(side, _face_noise(p.faces, noise))
+            faces.append(rxy[free_above(scene, rxy, hi, d)] @ n)
+    return _pooled_width(side, _face_noise(p.faces, noise), faces)
 
 
 def local_level(scene: Scene, ps: PatchSet, node: int | None, run: Run, s_lo: float, s_hi: float,

@@ -88,6 +88,8 @@ EDGE_RANK = 1.0
 EDGE_DEPTH = 1.0
 #: a second search starts past this share of the points (a sparse fringe: the rim, or strays)
 START_SHARE = 0.005
+#: a witness of the edge has this many points; it agrees within this many noise widths (at least WITNESS_MIN, metres)
+WITNESS_POINTS, WITNESS_AGREE, WITNESS_MIN = 100, 2.0, 0.005
 #: the density of a rim is counted over this span (metres), inside its noisy tail...
 RIM_SPAN = 0.02
 #: ...which reaches this many noise widths into the surface
@@ -114,7 +116,7 @@ def _tail_inverse(target: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def noisy_edge(u: np.ndarray, noise: float) -> tuple[float, float]:
+def noisy_edge(u: np.ndarray, noise: float, witness: np.ndarray | None = None) -> tuple[float, float]:
     """The outer edge (towards larger ``u``) of a surface's points ``u`` across
     it, seen with a normal ``noise`` (metres), and the edge's standard uncertainty.
 
@@ -129,16 +131,22 @@ def noisy_edge(u: np.ndarray, noise: float) -> tuple[float, float]:
     The rim's density is counted just inside the edge found, starting from the
     second point from the end. A sparse fringe beyond the bulk of the points
     is either the rim itself, thinly seen (walls, balusters and the tread
-    above shade it), or strays and mixed pixels over a gap to a wall; the
-    points cannot tell which, so the uncertainty spans the edge found from a
-    start past ``START_SHARE`` of the points as well."""
+    above shade it), or strays and mixed pixels over a gap to a wall. The
+    edge found from a start past ``START_SHARE`` of the points tells the bulk's;
+    where ``witness`` (the points across of a surface that ends at the same
+    edge, seen well: the riser faces) ends there too, the fringe is strays.
+    Else the outer edge stands and the uncertainty spans both."""
     asc = np.sort(np.asarray(u, float))
     n_pts = len(asc)
     if n_pts < 3:
         return (float(asc[-1]) if n_pts else float("nan")), float("nan")
     noise = max(float(noise), 1e-5)
     e, sigma = _settle(asc, noise, EDGE_RANK)
-    e_in, _ = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts))
+    e_in, sigma_in = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts))
+    if witness is not None and len(witness) >= WITNESS_POINTS and e_in < e - WITNESS_AGREE * noise:
+        e_w, _ = _settle(np.sort(np.asarray(witness, float)), noise, EDGE_RANK)
+        if abs(e_w - e_in) <= max(WITNESS_AGREE * noise, WITNESS_MIN):
+            return e_in, float(np.hypot(sigma_in, e_w - e_in))
     return e, float(np.hypot(sigma, e - e_in))
 
 
