@@ -169,17 +169,19 @@ def _tread_edges(tread_patch, raw_tread: dict, walk_tread: dict, d: np.ndarray, 
     return np.array(fronts), np.array(backs), np.array(rights) - np.array(lefts)
 
 
-def _pooled_width(sides: list[np.ndarray], noise: float, faces: list[np.ndarray] = ()) -> tuple[float, float, float]:
+def _pooled_width(sides: list[np.ndarray], noise: float, faces: list[np.ndarray] = (),
+                  noise_sigma: float = 0.0) -> tuple[float, float, float]:
     """Width, centre line and width uncertainty from the points across the run of
     every surface of the flight, pooled: the outermost of thousands of points
     are far steadier than of hundreds (railings and balusters shade the outer
     centimetres of the treads, so quantile edges that assume even cover would
     cut it off), less the reach of the scan's ``noise`` beyond the edge
-    (:func:`~.lines.noisy_edge`; the riser faces' points ``faces`` witness it)."""
+    (:func:`~.lines.noisy_edge`; the riser faces' points ``faces`` witness it;
+    ``noise_sigma``: the uncertainty of ``noise``)."""
     pooled_t = np.concatenate(list(sides) + list(faces))
     face_t = np.concatenate(faces) if len(faces) else None
-    t_hi, s_hi = noisy_edge(pooled_t, noise, face_t)
-    t_lo, s_lo = noisy_edge(-pooled_t, noise, None if face_t is None else -face_t)
+    t_hi, s_hi = noisy_edge(pooled_t, noise, face_t, noise_sigma)
+    t_lo, s_lo = noisy_edge(-pooled_t, noise, None if face_t is None else -face_t, noise_sigma)
     t_lo = -t_lo
     width_v, t_mid = t_hi - t_lo, 0.5 * (t_lo + t_hi)
     return width_v, t_mid, float(np.hypot(s_lo, s_hi))
@@ -274,7 +276,9 @@ def _final_width(scene: Scene, p: _Pass, d: np.ndarray, levels, tread_ids, walk_
             # past the tread above; the riser stops under it)
             rxy = scene.raw_xy(sel)
             faces.append(rxy[free_above(scene, rxy, hi, d)] @ n)
-    return _pooled_width(side, _face_noise(p.faces, noise), faces)
+    # (the treads' own noise, where it differs, says how well the faces' tells it)
+    face_noise = _face_noise(p.faces, noise)
+    return _pooled_width(side, face_noise, faces, abs(face_noise - noise))
 
 
 def local_level(scene: Scene, ps: PatchSet, node: int | None, run: Run, s_lo: float, s_hi: float,

@@ -116,7 +116,8 @@ def _tail_inverse(target: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def noisy_edge(u: np.ndarray, noise: float, witness: np.ndarray | None = None) -> tuple[float, float]:
+def noisy_edge(u: np.ndarray, noise: float, witness: np.ndarray | None = None,
+               noise_sigma: float = 0.0) -> tuple[float, float]:
     """The outer edge (towards larger ``u``) of a surface's points ``u`` across
     it, seen with a normal ``noise`` (metres), and the edge's standard uncertainty.
 
@@ -135,16 +136,18 @@ def noisy_edge(u: np.ndarray, noise: float, witness: np.ndarray | None = None) -
     edge found from a start past ``START_SHARE`` of the points tells the bulk's;
     where ``witness`` (the points across of a surface that ends at the same
     edge, seen well: the riser faces) ends there too, the fringe is strays.
-    Else the outer edge stands and the uncertainty spans both."""
+    Else the outer edge stands and the uncertainty spans both. ``noise_sigma``:
+    the uncertainty of ``noise`` (at least ``NOISE_REL`` of it)."""
     asc = np.sort(np.asarray(u, float))
     n_pts = len(asc)
     if n_pts < 3:
         return (float(asc[-1]) if n_pts else float("nan")), float("nan")
     noise = max(float(noise), 1e-5)
-    e, sigma = _settle(asc, noise, EDGE_RANK)
-    e_in, sigma_in = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts))
+    noise_sigma = max(NOISE_REL * noise, float(noise_sigma))
+    e, sigma = _settle(asc, noise, EDGE_RANK, noise_sigma)
+    e_in, sigma_in = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts), noise_sigma)
     if witness is not None and len(witness) >= WITNESS_POINTS and e_in < e - WITNESS_AGREE * noise:
-        e_w, _ = _settle(np.sort(np.asarray(witness, float)), noise, EDGE_RANK)
+        e_w, _ = _settle(np.sort(np.asarray(witness, float)), noise, EDGE_RANK, noise_sigma)
         if abs(e_w - e_in) <= max(WITNESS_AGREE * noise, WITNESS_MIN):
             return e_in, float(np.hypot(sigma_in, e_w - e_in))
     return e, float(np.hypot(sigma, e - e_in))
@@ -155,7 +158,7 @@ def _beyond(asc: np.ndarray, rank: float) -> float:
     return float(np.interp(len(asc) - 1 - rank, np.arange(len(asc)), asc))
 
 
-def _settle(asc: np.ndarray, noise: float, start_rank: float) -> tuple[float, float]:
+def _settle(asc: np.ndarray, noise: float, start_rank: float, noise_sigma: float) -> tuple[float, float]:
     """:func:`noisy_edge` from the point with ``start_rank`` points beyond it: the edge and its uncertainty."""
     n_pts = len(asc)
     e, sigma = _beyond(asc, start_rank), float("nan")
@@ -171,5 +174,5 @@ def _settle(asc: np.ndarray, noise: float, start_rank: float) -> tuple[float, fl
         # spacing would carry the edge further is too thinly seen to say)
         e = min(_beyond(asc, rank) - y * noise, _beyond(asc, EDGE_RANK))
         density_there = rho * 0.5 * float(erfc(y / np.sqrt(2.0)))
-        sigma = float(np.hypot(np.sqrt(rank) / max(density_there, 1e-9), NOISE_REL * abs(y) * noise))
+        sigma = float(np.hypot(np.sqrt(rank) / max(density_there, 1e-9), abs(y) * noise_sigma))
     return e, sigma
