@@ -102,3 +102,10 @@ def test_a_mobile_scan_states_a_width_uncertainty_that_covers_its_error():
     tw = stair_parameters_from_dict(scan.truth["stairs"][0]).flights[0].width.value
     f = extract_stairs(scan.cloud, scan.cloud.attributes["label"])[0].flights[0]
     assert abs(f.width.value - tw) <= 2 * f.width.uncertainty + 0.001
+
+
+def test_a_few_points_beyond_a_void_are_strays_not_the_rim():
+    rng = np.random.default_rng(5)
+    t = np.r_[_rim(rng, 3_000, 0.002), 1.045, 1.05]  # two strays 4.5 cm out, over the gap to a wall
+    e, _ = noisy_edge(t, 0.002)
+    assert abs(e - 1.0) < 0.003

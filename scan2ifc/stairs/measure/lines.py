@@ -88,6 +88,8 @@ EDGE_RANK = 1.0
 EDGE_DEPTH = 1.0
 #: a second search starts past this share of the points (a sparse fringe: the rim, or strays)
 START_SHARE = 0.005
+#: a gap this wide (metres, and this many noise widths) among the outermost points: the points beyond are strays
+VOID, VOID_NOISE = 0.02, 5.0
 #: a witness of the edge has this many points; it agrees within this many noise widths (at least WITNESS_MIN, metres)
 WITNESS_POINTS, WITNESS_AGREE, WITNESS_MIN = 100, 2.0, 0.005
 #: the density of a rim is counted over this span (metres), inside its noisy tail...
@@ -144,6 +146,12 @@ def noisy_edge(u: np.ndarray, noise: float, witness: np.ndarray | None = None,
         return (float(asc[-1]) if n_pts else float("nan")), float("nan")
     noise = max(float(noise), 1e-5)
     noise_sigma = max(NOISE_REL * noise, float(noise_sigma))
+    # a few points beyond a void are strays, not the surface's rim
+    k = int(max(3, START_SHARE * n_pts))
+    void = np.flatnonzero(np.diff(asc[-k:]) > max(VOID, VOID_NOISE * noise))
+    if len(void):
+        asc = asc[: n_pts - k + void[0] + 1]
+        n_pts = len(asc)
     e, sigma = _settle(asc, noise, EDGE_RANK, noise_sigma)
     e_in, sigma_in = _settle(asc, noise, max(EDGE_RANK, START_SHARE * n_pts), noise_sigma)
     if witness is not None and len(witness) >= WITNESS_POINTS and e_in < e - WITNESS_AGREE * noise:
