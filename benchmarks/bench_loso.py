@@ -122,21 +122,9 @@ def ifc_source() -> list:
         b = ib.tessellate(path)
         cloud, st = ib.scan_building(b, seed=0, n_points=args.ifc_points)
         if not args.ifc_slab_labels:
-            cloud = ifc_view_labels(cloud, st, b)
+            cloud = ib.view_labels(cloud, st, b)
         out.append(prepare_scene(cloud, feature_config=FEATURES, name=f"ifc-{Path(rel).stem[:24]}"))
     return out
-
-
-def ifc_view_labels(cloud, stations, b):
-    """The IFC scan with horizontal slab, roof and covering faces labelled Floor or Ceiling by how
-    the scanner saw them (ifc_buildings labels a slab Floor on both sides)."""
-    from scan2ifc.synth.truth import floor_or_ceiling_by_view
-    from scan2ifc.types import PointCloud
-
-    a = cloud.attributes
-    lab = floor_or_ceiling_by_view(a["label"], cloud.xyz, stations, a["scan_index"], a["triangle"], b.vertices,
-                                   b.triangles)
-    return PointCloud(cloud.xyz, {**a, "label": lab}, cloud.offset, cloud.source)
 
 
 def score(model, scenes: list) -> tuple[dict, dict]:

@@ -355,6 +355,20 @@ def scan_building(b: Building, seed: int = 0, n_points: int = 600_000, noise: fl
     return cloud, st
 
 
+def view_labels(cloud, stations, b: Building):
+    """The building scan with horizontal slab, roof and covering faces labelled Floor or Ceiling by how
+    the scanner saw them: :func:`tessellate` labels a slab Floor on both sides, though the scan sees its
+    underside as the ceiling of the room below (a truth-label error of 6-31 % of the points, found by
+    ``bench_loso``)."""
+    from scan2ifc.synth.truth import floor_or_ceiling_by_view
+    from scan2ifc.types import PointCloud
+
+    a = cloud.attributes
+    lab = floor_or_ceiling_by_view(a["label"], cloud.xyz, stations, a["scan_index"], a["triangle"], b.vertices,
+                                   b.triangles)
+    return PointCloud(cloud.xyz, {**a, "label": lab}, cloud.offset, cloud.source)
+
+
 def building_cases(count: int = 1, n_points: int = 600_000, models=MODELS, mode: str = "tls"):
     """:class:`Case` per model (``min(count, 2)`` scans each, different stations), skipping absent files;
     ``mode`` as :func:`scan_building`."""
@@ -368,6 +382,7 @@ def building_cases(count: int = 1, n_points: int = 600_000, models=MODELS, mode:
             continue
         for j in range(max(1, min(count, 2))):
             cloud, st = scan_building(b, seed=j, n_points=n_points, mode=mode)
+            cloud = view_labels(cloud, st, b)
             labels = cloud.attributes["label"]
             stairs = truth_stairs(b)
             for s in stairs:
