@@ -424,3 +424,31 @@ def test_shipped_samples_match_their_truth_schema():
         assert t.with_name(t.name.replace(".truth.json", ".png")).is_file()
         names.add(t.name.split(".")[0])
     assert {"straight", "half_turn", "two_quarter_turn", "two_stairs"} <= names
+
+
+@pytest.mark.parametrize("extra", [["--mode", "rough"], ["--mode", "elevation"], ["--mode", "rgbd", "--camera", "foot"],
+                                   ["--variety"]])
+def test_cli_simulate_offers_every_scene_family(tmp_path, extra):
+    from scan2ifc.cli import main
+    from scan2ifc.io import read
+
+    ply, js = tmp_path / "s.ply", tmp_path / "s.json"
+    rc = main(["simulate", "--type", "straight", "--seed", "5", "-o", str(ply), "--truth", str(js), "--points", "2e4",
+               *extra])
+    assert rc == 0 and ply.is_file()
+    truth = read_truth(js)
+    assert truth["stairs"][0]["stair_type"] == "STRAIGHT_RUN_STAIR"
+    # the same family from Python: the CLI adds nothing of its own
+    mode = extra[1] if extra[0] == "--mode" else "tls"
+    kw = {"camera": "foot"} if "--camera" in extra else {}
+    kw.update({"variety": True} if "--variety" in extra else {})
+    direct = simulate("straight", None, 5, n_points=20_000, mode=mode, **kw)
+    assert len(read(ply)) == len(direct.cloud)
+
+
+def test_cli_simulate_camera_needs_rgbd(tmp_path):
+    from scan2ifc.cli import main
+
+    assert main(["simulate", "--type", "straight", "--camera", "foot", "-o", str(tmp_path / "s.ply"),
+                 "--points", "2e4"]) == 2
+    assert not (tmp_path / "s.ply").exists()

@@ -22,7 +22,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--stations", type=int, help="number of scanner stations (default: the mode's default)")
     parser.add_argument("--noise", type=float, default=0.003, help="range noise, 1 sigma, metres (default 0.003)")
     parser.add_argument("--points", type=float, default=2e6, help="target number of points (default 2e6)")
-    parser.add_argument("--mode", choices=["tls", "mobile", "rgbd"], default="tls", help="scanner kind (default tls)")
+    parser.add_argument("--mode", choices=["tls", "mobile", "rgbd", "rough", "elevation"], default="tls",
+                        help="scanner kind (default tls); rough: a one- or two-station survey with people, a data gap, "
+                             "strays and mixed pixels; elevation: a 2.5D elevation map, one height per 2 cm cell")
+    parser.add_argument("--camera", choices=["foot"], help="with --mode rgbd: the depth camera at the first flight's foot, "
+                                                         "looking up it (default: in front of the stair)")
+    parser.add_argument("--variety", action="store_true",
+                        help="stair styles drawn widely: flights against or 2-8 cm off their walls, wall handrails, "
+                             "concrete / steel-stringer / stone / wood")
     parser.add_argument("--two-stairs", action="store_true", help="a second stairwell across the corridor")
     parser.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"), help="world offset (default random)")
     parser.add_argument("--rotation", type=float, help="rotation about z, degrees (default random)")
@@ -37,7 +44,8 @@ def run(args) -> int:
     scan = simulate(
         args.stair_type, args.turn, args.seed, n_points=int(args.points), stations=args.stations,
         noise=args.noise, mode=args.mode, two_stairs=args.two_stairs, offset=args.offset,
-        rotation=None if args.rotation is None else math.radians(args.rotation),
+        rotation=None if args.rotation is None else math.radians(args.rotation), camera=args.camera,
+        **({"variety": True} if args.variety else {}),
     )
     with staged():  # the scan and its truth appear together
         write_scan(scan.cloud, args.output)

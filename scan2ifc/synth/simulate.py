@@ -162,6 +162,7 @@ def simulate(stair_type: str = "half_turn", turn: str | None = None, seed: int =
     check_param(frame == "world" or mode == "rgbd", "frame", "simulate", "'world' unless mode='rgbd'", frame)
     check_param(mode in SIMULATE_MODES, "mode", "simulate", f"one of {SIMULATE_MODES}", mode)
     check_param(camera in (None, "foot"), "camera", "simulate", "None or 'foot'", camera)
+    check_param(camera is None or mode == "rgbd", "camera", "simulate", "None unless mode='rgbd'", camera)
     check_param(rough is None or mode == "rough", "rough", "simulate", "None unless mode='rough'", rough)
     scene = build_scene(stair_type, turn, seed, two_stairs=two_stairs, offset=offset, rotation=rotation, **scene_kw)
     scan_kw = dict(scan_kw or {})
