@@ -47,6 +47,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from ._jit import parallel_range
 from .constants import Label
 from .design.layout import winder_turn
 from .design.templates import left_of, winder_geometry
@@ -177,12 +178,15 @@ def _pool(elements: Sequence[ElementDeviation]) -> tuple[float, float, int]:
 
 
 # --------------------------------------------------------------------------- the kernel
-@nb.njit(cache=True, parallel=True)
-def _polygon_sdf(a, b, va, vb, dist, edge):  # pragma: no cover - compiled
-    """Signed distance of the points (a, b) to the closed polygon (va, vb) (negative
-    inside, even-odd rule) and the index of the nearest edge (edge j runs from vertex j to j + 1)."""
+@nb.njit(cache=True, nogil=True)
+def _polygon_sdf(lo, hi, a, b, va, vb, dist, edge):  # pragma: no cover - compiled
+    """Signed distance of the points ``lo:hi`` of (a, b) to the closed polygon (va, vb) (negative
+    inside, even-odd rule) and the index of the nearest edge (edge j runs from vertex j to j + 1).
+
+    Serial over a range, run on threads by :func:`scan2ifc._jit.parallel_range`: numba's
+    ``parallel=True`` cost about a second more to compile on a first run."""
     m = va.shape[0]
-    for i in nb.prange(a.shape[0]):
+    for i in range(lo, hi):
         px = a[i]
         py = b[i]
         best = np.inf
@@ -392,8 +396,8 @@ def signed_distance(xyz: np.ndarray, model: StairModel, *, floor_depth: float = 
     for p in prisms:
         local = (xyz - p.origin) @ p.axes.T
         poly = np.ascontiguousarray(p.polygon, dtype=np.float64)
-        _polygon_sdf(np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]),
-                     np.ascontiguousarray(poly[:, 0]), np.ascontiguousarray(poly[:, 1]), d2, edge)
+        parallel_range(_polygon_sdf, n, a=np.ascontiguousarray(local[:, 0]), b=np.ascontiguousarray(local[:, 1]),
+                       va=np.ascontiguousarray(poly[:, 0]), vb=np.ascontiguousarray(poly[:, 1]), dist=d2, edge=edge)
         c = local[:, 2]
         dc = np.maximum(p.c0 - c, c - p.c1)
         inside = (d2 <= 0) & (dc <= 0)
