@@ -30,7 +30,6 @@ script or the other benchmarks use), so a rerun gives the same figures.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -59,7 +58,6 @@ ap.add_argument("--props-off", action="store_true",
 ap.add_argument("--jobs", type=int, default=2)
 ap.add_argument("--quiet", action="store_true", help="only the summary table, not every fold's report")
 args = ap.parse_args()
-os.environ.setdefault("SCAN2IFC_IFC_CACHE", "/tmp/scan2ifc-ifc-cache")
 
 import numpy as np  # noqa: E402
 
